@@ -1,13 +1,26 @@
-"""The one door to PyBullet: load Wilson, step it under position control, fill a SimLog.
+"""The one door to PyBullet: load Wilson, step it under its joint servo, fill a SimLog.
 
 Nothing else in gaitlab imports pybullet. PyBullet's tuple indices are read here only,
 in the commented functions :func:`_read_contacts` and :meth:`Simulator._read_state`.
 
-Per control step (1 ms): one ``setJointMotorControlArray`` for the 12 actuated joints
-(position control with feed-forward velocity), one for the two passive toes (spring-damper
-torque, damping made implicit so it is stable for the toe's small inertia), one
-``stepSimulation``, then one ``getJointStates``, one ``getLinkStates``, one
-``getContactPoints``, written into preallocated SimLog rows.
+Two joint servos (``SimParams.servo``), both tracking position targets:
+
+- ``"impedance"`` (default): an explicit impedance servo through ``TORQUE_CONTROL``,
+  ``τ = τ_ff + Kp (q* − q) + Kd (q̇* − q̇)`` clamped at the torque limits, with physical
+  per-joint gains (N·m/rad, N·m·s/rad) and a feed-forward torque ``τ_ff`` computed
+  before the loop (inverse dynamics of the planned motion, :mod:`gaitlab.motion.feedforward`).
+  The state is the one read after the previous step; the damping is explicit, so the
+  simulator checks it is stable at the control step (``Kd dt / I < 1`` for every joint,
+  ``I`` from PyBullet's joint-space inertia) and refuses gains that are not.
+- ``"motor"``: PyBullet's ``POSITION_CONTROL`` motor (a velocity constraint that reaches its
+  target within a step using up to the torque limit): the thesis's "practically rigid"
+  joints, kept for comparison. It meets the ground with impulses.
+
+Per control step (1 ms): one ``setJointMotorControlArray`` (impedance: the 12 joint torques
+and the two passive toes' spring-damper torques, damping made implicit for the toe's small
+inertia; motor: one position-control call and one toe call), one ``stepSimulation``, then
+one ``getJointStates``, one ``getLinkStates``, one ``getContactPoints``, written into
+preallocated SimLog rows. The logged torque is the torque applied.
 """
 
 from __future__ import annotations
@@ -44,7 +57,7 @@ from scipy.spatial.transform import Rotation
 
 from gaitlab.errors import InputError
 from gaitlab.model import (
-    ACTUATED_JOINTS, ALL_JOINTS, RIG_JOINTS, RIG_MOUNT_JOINT, SIDES, TOE_JOINTS,
+    ACTUATED_JOINTS, ALL_JOINTS, LEG_JOINTS, RIG_JOINTS, RIG_MOUNT_JOINT, SIDES, TOE_JOINTS,
     BodySpec, sphere_link_name,
 )
 from gaitlab.model.urdf import SPHERE_MASS_KG
@@ -53,6 +66,10 @@ from gaitlab.simlog import SimLog
 #: The 15 body links logged, trunk first (chain order per leg).
 LEG_LINKS = ("hip_yaw_link", "hip_roll_link", "thigh", "shank", "ankle_link", "foot", "toe_link")
 BODY_LINKS = ("trunk",) + tuple(f"{s}_{k}" for s in SIDES for k in LEG_LINKS)
+
+
+#: The joint servos (see the module docstring).
+SERVOS = ("impedance", "motor")
 
 
 @dataclass(frozen=True)
@@ -64,8 +81,13 @@ class SimParams:
     damping 2e4 N·s/m are the thesis's (200/0.001 and stiffness/10); in the quiet-stance
     posture they load a standing foot's spheres as the lever rule says (medial/lateral
     pairs within 2 %, checked by ``tests/test_sim.py``).
-    Control: PyBullet's position motor (``position_gain``, ``velocity_gain`` on the
-    target velocity) clamped at ``torque_limit_nm`` (hips ``hip_torque_limit_nm``).
+    Servo: ``servo="impedance"`` with per-joint gains ``kp_nm_rad`` and ``kd_nm_s_rad`` in
+    :data:`gaitlab.model.LEG_JOINTS` order (hip yaw, hip roll, hip pitch, knee, ankle pitch,
+    ankle roll; both legs alike), or ``servo="motor"``: PyBullet's position motor
+    (``position_gain``, ``velocity_gain`` on the target velocity). Both are clamped at
+    ``torque_limit_nm`` (hips ``hip_torque_limit_nm``). Default gains: stiff enough that the
+    feed-forward's errors cost a few degrees, soft enough that a leg meeting the ground is
+    a spring, not a constraint; damping ratios about 0.4 on the swing leg.
     Toe: torque = -k q - c_eff q̇ with c_eff = c / (1 + c dt / I) (backward Euler),
     k = 0.6 N·m/deg = 34.4 N·m/rad, c = 0.025 N·m·s/deg = 1.43 N·m·s/rad (thesis Table 2.4
     read in Simscape's default units).
@@ -77,6 +99,9 @@ class SimParams:
     contact_stiffness_n_m: float = 2.0e5
     contact_damping_n_s_m: float = 2.0e4
     solver_iterations: int = 50
+    servo: str = "impedance"
+    kp_nm_rad: tuple = (300.0, 1000.0, 1000.0, 1000.0, 600.0, 300.0)
+    kd_nm_s_rad: tuple = (3.0, 40.0, 40.0, 20.0, 4.0, 1.0)
     position_gain: float = 0.1
     velocity_gain: float = 1.0
     torque_limit_nm: float = 300.0
@@ -104,9 +129,19 @@ class SimParams:
             if not (np.isfinite(value) and ok):
                 raise InputError(f"simulation parameter {name}={value!r} is out of range (dt_s in (0, 0.01] s; "
                                  "gains in (0, 1]; stiffness, damping and limits positive)")
+        if self.servo not in SERVOS:
+            raise InputError(f"servo {self.servo!r}: choose one of {', '.join(SERVOS)}")
+        for name in ("kp_nm_rad", "kd_nm_s_rad"):
+            value = np.asarray(getattr(self, name), float)
+            if value.shape != (6,) or not np.all(np.isfinite(value)) or np.any(value < 0):
+                raise InputError(f"simulation parameter {name}={getattr(self, name)!r}: give six gains >= 0 "
+                                 "(hip yaw, hip roll, hip pitch, knee, ankle pitch, ankle roll)")
 
     def to_dict(self) -> dict:
-        return asdict(self)
+        out = asdict(self)
+        out["kp_nm_rad"] = dict(zip(LEG_JOINTS, map(float, self.kp_nm_rad)))
+        out["kd_nm_s_rad"] = dict(zip(LEG_JOINTS, map(float, self.kd_nm_s_rad)))
+        return out
 
 
 @dataclass(frozen=True)
@@ -131,6 +166,32 @@ class FaultLimits:
 
 def _quat_rotate(quat_xyzw: np.ndarray, v: np.ndarray) -> np.ndarray:
     return Rotation.from_quat(quat_xyzw).apply(v)
+
+
+@dataclass(frozen=True)
+class TrunkFeedback:
+    """Task-space feedback that keeps the trunk on its planned path, through the stance legs.
+
+    Each step the servo adds ``τ_fb = J[k] (K (p*[k] − p) + D (v*[k] − v))`` to the joint
+    torques, where ``p``, ``v`` are the trunk CoM's measured position and velocity (world)
+    and ``J[k]`` (12, 3) maps a force on the trunk to the stance legs' joint torques that
+    produce it against the ground (each leg weighted by its share of the load; zero for a
+    swing leg). It stands for the balance a person's trunk muscles and a controller supply:
+    without it, a few newtons of horizontal force error over a stride leave the trunk
+    centimetres behind its plan (measured: 56 mm after 1.3 s of a real walk).
+
+    Attributes
+    ----------
+    position_in_world_m, velocity_in_world_m_s : (N, 3) planned trunk CoM path, m and m/s.
+    jacobian_t : (N, 12, 3) the force-to-torque maps, m (N·m per N).
+    stiffness_n_m, damping_n_s_m : (3,) gains per world axis, N/m and N·s/m.
+    """
+
+    position_in_world_m: np.ndarray
+    velocity_in_world_m_s: np.ndarray
+    jacobian_t: np.ndarray
+    stiffness_n_m: np.ndarray
+    damping_n_s_m: np.ndarray
 
 
 class Simulator:
@@ -230,7 +291,15 @@ class Simulator:
         for name in ACTUATED_JOINTS:
             limits.append(p.hip_torque_limit_nm if "_hip_" in name else p.torque_limit_nm)
         self.torque_limits = limits
+        self.torque_limit_nm = np.array(limits)
         self._kp, self._kd = [p.position_gain] * 12, [p.velocity_gain] * 12
+        self.kp_nm_rad = np.tile(np.asarray(p.kp_nm_rad, float), 2)
+        self.kd_nm_s_rad = np.tile(np.asarray(p.kd_nm_s_rad, float), 2)
+        if p.servo == "impedance":
+            # Torque control needs PyBullet's default velocity motors off.
+            pb.setJointMotorControlArray(self.robot, self.actuated, pb.VELOCITY_CONTROL,
+                                         forces=[0.0] * len(self.actuated), physicsClientId=c)
+            self._check_servo_stability()
         toe_inertia = []
         for j in self.toes:
             info = pb.getDynamicsInfo(self.robot, j, physicsClientId=c)  # [0] mass, [2] inertia, [3] CoM offset
@@ -238,6 +307,36 @@ class Simulator:
             toe_inertia.append(info[2][1] + info[0] * float(arm @ arm))  # about the toe axis (y), parallel axis
         self.toe_inertia_kg_m2 = np.array(toe_inertia)
         self.toe_damping_eff = p.toe_damping_nm_s_rad / (1 + p.toe_damping_nm_s_rad * p.dt_s / self.toe_inertia_kg_m2)
+
+    def joint_inertia_kg_m2(self) -> np.ndarray:
+        """(12, 12) joint-space inertia of the actuated joints in the current posture (others held), kg·m²."""
+        c = self.client
+        movable = [i for i in range(pb.getNumJoints(self.robot, physicsClientId=c))
+                   if pb.getJointInfo(self.robot, i, physicsClientId=c)[2] != pb.JOINT_FIXED]  # [2] joint type
+        positions = [s[0] for s in pb.getJointStates(self.robot, movable, physicsClientId=c)]
+        mass = np.array(pb.calculateMassMatrix(self.robot, positions, physicsClientId=c))
+        offset = 0 if self.rig else 6  # a floating base adds its 6 DoF first
+        rows = [offset + movable.index(j) for j in self.actuated]
+        return mass[np.ix_(rows, rows)]
+
+    def _check_servo_stability(self) -> None:
+        """Refuse impedance gains that the explicit 1 ms servo cannot integrate stably.
+
+        Explicit damping and stiffness are stable while every mode of ``M⁻¹ Kd`` satisfies
+        ``λ dt < 1`` and of ``M⁻¹ Kp`` satisfies ``λ dt² < 1`` (half the textbook bound of 2 and
+        4), ``M`` the joint-space inertia of the legs in the neutral posture (the swing leg's,
+        the lightest they have; a stance foot on the ground only adds inertia).
+        """
+        p = self.params
+        inverse = np.linalg.inv(self.joint_inertia_kg_m2())
+        for name, gains, power in (("kd_nm_s_rad", self.kd_nm_s_rad, 1), ("kp_nm_rad", self.kp_nm_rad, 2)):
+            rate = float(np.max(np.real(np.linalg.eigvals(inverse @ np.diag(gains))))) * p.dt_s ** power
+            if rate >= 1.0:
+                worst = int(np.argmax(np.diag(inverse) * gains))
+                bound = gains[worst] / rate
+                raise InputError(f"servo gain {name} for {LEG_JOINTS[worst % 6]} ({gains[worst]:g}) is too high for "
+                                 f"dt = {p.dt_s * 1e3:g} ms: explicit integration is unstable (lower it below "
+                                 f"about {bound:.3g})")
 
     def close(self) -> None:
         if self.client is not None and pb.isConnected(self.client):
@@ -336,37 +435,74 @@ class Simulator:
         return SimLog.empty(n_steps, self.params.dt_s, ALL_JOINTS, BODY_LINKS, self.link_mass_kg,
                             self.link_inertia, self.sphere_names, side, switch, self.spec.sphere_radius_m, self.rig)
 
-    def hold(self, q_actuated_rad: np.ndarray, duration_s: float) -> None:
-        """Track a constant posture for ``duration_s`` without logging (settling)."""
+    def hold(self, q_actuated_rad: np.ndarray, duration_s: float, tau_ff_nm: np.ndarray | None = None, *,
+             hold_trunk: bool = False) -> None:
+        """Track a constant posture for ``duration_s`` without logging (settling).
+
+        ``tau_ff_nm`` (12,) is the impedance servo's feed-forward torque for that posture
+        (e.g. the plan's first step); zero when not given. ``hold_trunk`` (rig only) keeps the
+        trunk where it is meanwhile (the rig's joints locked), so the feet settle into their
+        contacts under the planned loads while the body stays on its planned path; the rig's
+        joints are passive again afterwards.
+        """
+        c = self.client
         q = np.asarray(q_actuated_rad, float)
         zeros = np.zeros(len(self.actuated))
+        tau_ff = zeros if tau_ff_nm is None else np.asarray(tau_ff_nm, float)
+        rig = [self.joint_index[j] for j in RIG_JOINTS] if (hold_trunk and self.rig) else []
+        if rig:
+            here = [s[0] for s in pb.getJointStates(self.robot, rig, physicsClientId=c)]
+            pb.setJointMotorControlArray(self.robot, rig, pb.POSITION_CONTROL, targetPositions=here,
+                                         forces=[1e5] * 3, physicsClientId=c)
         for _ in range(int(round(duration_s / self.params.dt_s))):
-            self._command(q, zeros)
-            pb.stepSimulation(physicsClientId=self.client)
+            self._command(q, zeros, tau_ff=tau_ff)
+            pb.stepSimulation(physicsClientId=c)
+        if rig:
+            pb.setJointMotorControlArray(self.robot, rig, pb.VELOCITY_CONTROL, forces=[0.0] * 3, physicsClientId=c)
 
-    def _toe_state(self) -> tuple[np.ndarray, np.ndarray]:
-        toe = pb.getJointStates(self.robot, self.toes, physicsClientId=self.client)  # [0] position, [1] velocity
-        return np.array([toe[0][0], toe[1][0]]), np.array([toe[0][1], toe[1][1]])
+    def _joint_state(self) -> tuple[np.ndarray, np.ndarray]:
+        """(q, q̇) of the 14 joints (actuated, then toes) as PyBullet has them now."""
+        joints = pb.getJointStates(self.robot, self.all_joints, physicsClientId=self.client)  # [0] q, [1] q̇
+        position, velocity = zip(*((j[0], j[1]) for j in joints))
+        return np.array(position), np.array(velocity)
 
-    def _command(self, q_target: np.ndarray, qd_target: np.ndarray, toe_state=None) -> np.ndarray:
-        """Send the position targets and the toe spring-damper torques; return the toe torques (N·m).
+    def _command(self, q_target: np.ndarray, qd_target: np.ndarray, state=None, tau_ff=None) -> np.ndarray:
+        """Send one control step; return the applied torques (14,) N·m (actuated, then toes).
 
-        ``toe_state`` = (q, q̇) of the toes when already known (the previous step's reading).
+        ``state`` = (q, q̇) (14,) of the joints when already known (the previous step's
+        reading); read from PyBullet otherwise. ``tau_ff`` (12,) is the impedance servo's
+        feed-forward torque.
         """
         c, p = self.client, self.params
-        pb.setJointMotorControlArray(
-            self.robot, self.actuated, pb.POSITION_CONTROL, targetPositions=q_target, targetVelocities=qd_target,
-            positionGains=self._kp, velocityGains=self._kd, forces=self.torque_limits, physicsClientId=c)
-        q_toe, qd_toe = toe_state if toe_state is not None else self._toe_state()
-        tau = -p.toe_stiffness_nm_rad * q_toe - self.toe_damping_eff * qd_toe
-        pb.setJointMotorControlArray(self.robot, self.toes, pb.TORQUE_CONTROL, forces=tau, physicsClientId=c)
+        q, qd = state if state is not None else self._joint_state()
+        tau = np.empty(14)
+        tau[12:] = -p.toe_stiffness_nm_rad * q[12:] - self.toe_damping_eff * qd[12:]
+        if p.servo == "impedance":
+            tau[:12] = self.kp_nm_rad * (q_target - q[:12]) + self.kd_nm_s_rad * (qd_target - qd[:12])
+            if tau_ff is not None:
+                tau[:12] += tau_ff
+            np.clip(tau[:12], -self.torque_limit_nm, self.torque_limit_nm, out=tau[:12])
+            pb.setJointMotorControlArray(self.robot, self.all_joints, pb.TORQUE_CONTROL, forces=tau,
+                                         physicsClientId=c)
+        else:
+            pb.setJointMotorControlArray(
+                self.robot, self.actuated, pb.POSITION_CONTROL, targetPositions=q_target,
+                targetVelocities=qd_target, positionGains=self._kp, velocityGains=self._kd,
+                forces=self.torque_limits, physicsClientId=c)
+            pb.setJointMotorControlArray(self.robot, self.toes, pb.TORQUE_CONTROL, forces=tau[12:],
+                                         physicsClientId=c)
+            tau[:12] = np.nan  # the motor's torque is read back after the step
         return tau
 
-    def run(self, q_target_rad: np.ndarray, qd_target_rad_s: np.ndarray, *,
+    def run(self, q_target_rad: np.ndarray, qd_target_rad_s: np.ndarray, tau_ff_nm: np.ndarray | None = None, *,
+            trunk_feedback: TrunkFeedback | None = None,
             limits: FaultLimits | None = FaultLimits(), progress: Callable[[int], None] | None = None,
             should_stop: Callable[[], bool] | None = None) -> tuple[SimLog, dict]:
         """Track the targets (N, 12) step by step and log every step.
 
+        ``tau_ff_nm`` (N, 12): the impedance servo's feed-forward torques (N·m), zero when
+        not given; ``trunk_feedback``: :class:`TrunkFeedback` on the trunk's path (impedance
+        servo only); the motor servo ignores both.
         Returns the log (truncated to the steps simulated) and an outcome dict
         ``{"status": "ok"|fell|diverged|tracking_lost|interrupted, "reason", "step", "time_s", "wall_s"}``.
         ``progress(k)`` is called every 100 steps with the number of steps done.
@@ -376,6 +512,11 @@ class Simulator:
         n = len(q_target_rad)
         if q_target_rad.shape != (n, 12) or qd_target_rad_s.shape != (n, 12):
             raise InputError(f"targets must be (N, 12) arrays, got {q_target_rad.shape} and {qd_target_rad_s.shape}")
+        if tau_ff_nm is None:
+            tau_ff_nm = np.zeros((n, 12))
+        tau_ff_nm = np.asarray(tau_ff_nm, float)
+        if tau_ff_nm.shape != (n, 12):
+            raise InputError(f"feed-forward torques must be ({n}, 12), got {tau_ff_nm.shape}")
         log = self.new_log(n)
         # Targets and times are known in advance: filled once, not per step (the log is cut to n_filled).
         log.q_target_rad[:] = q_target_rad
@@ -389,13 +530,28 @@ class Simulator:
         k = 0
         last_check = -1
         self._min_contact_distance_m = 0.0
+        feedback = trunk_feedback if self.params.servo == "impedance" else None
+        if feedback is not None:
+            if np.shape(feedback.jacobian_t) != (n, 12, 3) or np.shape(feedback.position_in_world_m) != (n, 3):
+                raise InputError(f"trunk feedback must cover the {n} steps: jacobian_t (N, 12, 3), position (N, 3)")
+            tau_ff_nm = tau_ff_nm.copy()
+            stiffness, damping = np.asarray(feedback.stiffness_n_m, float), np.asarray(feedback.damping_n_s_m, float)
+            trunk_position = self._trunk_com_position()
+            trunk_velocity = self._trunk_com_velocity()
         try:
-            toe_state = self._toe_state()
+            state = self._joint_state()
             for k in range(n):
-                tau_toe = self._command(q_target_rad[k], qd_target_rad_s[k], toe_state)
+                ff = tau_ff_nm[k]
+                if feedback is not None:
+                    force = (stiffness * (feedback.position_in_world_m[k] - trunk_position)
+                             + damping * (feedback.velocity_in_world_m_s[k] - trunk_velocity))
+                    ff = ff + feedback.jacobian_t[k] @ force
+                tau = self._command(q_target_rad[k], qd_target_rad_s[k], state, ff)
                 pb.stepSimulation(physicsClientId=c)
-                self._read_state(log, k, tau_toe)
-                toe_state = (log.q_rad[k, 12:], log.qd_rad_s[k, 12:])
+                self._read_state(log, k, tau)
+                state = (log.q_rad[k], log.qd_rad_s[k])
+                trunk_position = log.link_com_position_in_world_m[k, 0]
+                trunk_velocity = log.link_com_velocity_in_world_m_s[k, 0]
                 log.n_filled = k + 1
                 if limits is not None and k % limits.check_every == 0:
                     fault, over_since = self._check(log, k, start_height, limits, over_since, last_check)
@@ -426,6 +582,35 @@ class Simulator:
         self._post_process(log)
         return log, outcome
 
+    def _trunk_com_position(self) -> np.ndarray:
+        c = self.client
+        if self.trunk_is_base:
+            return np.array(pb.getBasePositionAndOrientation(self.robot, physicsClientId=c)[0])
+        return np.array(pb.getLinkState(self.robot, self.link_index["trunk"], computeForwardKinematics=1,
+                                        physicsClientId=c)[0])  # [0] CoM position
+
+    def _trunk_com_velocity(self) -> np.ndarray:
+        c = self.client
+        if self.trunk_is_base:
+            return np.array(pb.getBaseVelocity(self.robot, physicsClientId=c)[0])
+        return np.array(pb.getLinkState(self.robot, self.link_index["trunk"], computeLinkVelocity=1,
+                                        computeForwardKinematics=1, physicsClientId=c)[6])  # [6] CoM velocity
+
+    def set_velocities(self, qd_actuated_rad_s: np.ndarray, trunk_velocity_in_world_m_s) -> None:
+        """Give the joints and the trunk a velocity (the plan's at its first step), positions kept."""
+        c = self.client
+        for j, v in zip(self.actuated, np.asarray(qd_actuated_rad_s, float)):
+            pb.resetJointState(self.robot, j, pb.getJointState(self.robot, j, physicsClientId=c)[0], float(v),
+                               physicsClientId=c)
+        v = [float(x) for x in trunk_velocity_in_world_m_s]
+        if self.rig:
+            for name, value in zip(RIG_JOINTS, v):
+                j = self.joint_index[name]
+                pb.resetJointState(self.robot, j, pb.getJointState(self.robot, j, physicsClientId=c)[0], value,
+                                   physicsClientId=c)
+        else:
+            pb.resetBaseVelocity(self.robot, v, [0.0, 0.0, 0.0], physicsClientId=c)
+
     def _trunk_origin(self) -> np.ndarray:
         c = self.client
         if self.trunk_is_base:
@@ -434,16 +619,21 @@ class Simulator:
         return np.array(pb.getLinkState(self.robot, self.link_index["trunk"], computeForwardKinematics=1,
                                         physicsClientId=c)[4])
 
-    def _read_state(self, log: SimLog, k: int, tau_toe: np.ndarray) -> None:
-        """Fill row ``k`` of ``log`` from PyBullet (the one place that reads its tuples)."""
+    def _read_state(self, log: SimLog, k: int, tau: np.ndarray) -> None:
+        """Fill row ``k`` of ``log`` from PyBullet (the one place that reads its tuples).
+
+        ``tau`` (14,) is what :meth:`_command` applied; under the motor servo its first 12
+        are NaN and the motor's torque is read back (under TORQUE_CONTROL PyBullet reports 0).
+        """
         c, robot = self.client, self.robot
         joints = pb.getJointStates(robot, self.all_joints, physicsClientId=c)
         # getJointStates item: [0] position, [1] velocity, [2] reaction wrench, [3] applied motor torque
         position, velocity, _, torque = zip(*joints)
         log.q_rad[k] = position
         log.qd_rad_s[k] = velocity
-        log.torque_nm[k, :12] = torque[:12]
-        log.torque_nm[k, 12:] = tau_toe
+        log.torque_nm[k] = tau
+        if self.params.servo == "motor":
+            log.torque_nm[k, :12] = torque[:12]
         links = pb.getLinkStates(robot, self._state_links, computeLinkVelocity=1, computeForwardKinematics=1,
                                  physicsClientId=c)
         # getLinkStates item: [0] CoM position, [1] CoM-frame orientation (x,y,z,w), [4] link frame position,
@@ -637,5 +827,5 @@ def bare_step_cost_us(urdf_path: Path, spec: BodySpec, n_steps: int = 2000, para
         return float(np.median(times) * 1e6)
 
 
-__all__ = ["BODY_LINKS", "FaultLimits", "SimParams", "Simulator",
+__all__ = ["BODY_LINKS", "FaultLimits", "SimParams", "Simulator", "TrunkFeedback",
            "bare_step_cost_us", "forward_kinematics"]
