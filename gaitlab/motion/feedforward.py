@@ -1,0 +1,150 @@
+"""The servo's feed-forward: the ground forces a planned motion implies, and the joint torques it needs.
+
+For a :class:`gaitlab.motion.retarget.ReplayPlan` (joint angles, toe angles and trunk path
+on the rig), :func:`feedforward`
+
+1. takes the whole-body CoM of the planned configurations (pinocchio) and the ground
+   force that moves it, ``F = M (c̈ + g)`` (zero in a flight phase);
+2. shares its vertical part between the feet by the plan's load share, places each foot's
+   part where the loaded foot carries it (:func:`gaitlab.motion.foot_contact.stance_foot_offset`:
+   the heel sphere on the heel rocker, heel → metatarsals on a flat foot, the toe link's
+   spheres and the metatarsals on the toe rocker, split by what the passive toe's spring
+   holds) and points it from there towards the CoM (each leg a strut; for a balanced plan
+   the feet then sum to ``F`` exactly), sharing by load whatever horizontal force the CoM
+   needs beyond that;
+3. solves inverse dynamics (recursive Newton–Euler, :meth:`gaitlab.model.dynamics.BodyModel.inverse_dynamics`)
+   of the rig-held body moving as planned under those forces: the 12 joint torques are the
+   feed-forward; the rig joints' forces are what the rig would have to add (≈ 0, since
+   ``F`` comes from the same CoM) and the toes' the difference between the planned toe
+   and its spring.
+
+All of it runs once, before the simulation; the servo adds the feed-forward of each step.
+Units: N, N·m, m, s.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from gaitlab.model.body import SIDES, BodySpec
+from gaitlab.model.dynamics import BodyModel, ContactForce
+from gaitlab.motion.foot_contact import stance_foot_offset
+from gaitlab.motion.retarget import ReplayPlan
+
+
+@dataclass(frozen=True)
+class FeedForward:
+    """Planned dynamics of a replay.
+
+    Attributes
+    ----------
+    tau_nm : (N, 12) feed-forward joint torques, N·m (ACTUATED_JOINTS order).
+    qd_rad_s : (N, 12) planned joint velocities, rad/s.
+    trunk_velocity_in_world_m_s : (N, 3) planned trunk velocity, m/s.
+    com_in_world_m : (N, 3) planned whole-body CoM, m.
+    foot_force_in_world_n : (N, 2, 3) planned ground force on each foot [left, right], N.
+    cop_in_world_m : (N, 2, 3) where it acts (force-weighted over the foot and toe links), m.
+    rig_force_n : (N, 3) force the rig would have to supply, N (≈ 0 when consistent).
+    toe_spring_mismatch_nm : (N, 2) planned toe torque minus the toe spring's, N·m.
+    trunk_com_in_world_m, trunk_com_velocity_in_world_m_s : (N, 3) the trunk's own CoM path, m, m/s.
+    trunk_force_jacobian_t : (N, 12, 3) joint torques of the stance legs per newton pushed on the
+        trunk against the ground (each leg weighted by its load share), m.
+    """
+
+    tau_nm: np.ndarray
+    qd_rad_s: np.ndarray
+    trunk_velocity_in_world_m_s: np.ndarray
+    com_in_world_m: np.ndarray
+    foot_force_in_world_n: np.ndarray
+    cop_in_world_m: np.ndarray
+    rig_force_n: np.ndarray
+    toe_spring_mismatch_nm: np.ndarray
+    trunk_com_in_world_m: np.ndarray
+    trunk_com_velocity_in_world_m_s: np.ndarray
+    trunk_force_jacobian_t: np.ndarray
+
+
+def planned_com(model: BodyModel, q_rad: np.ndarray, toe_rad: np.ndarray, trunk_in_world_m: np.ndarray) -> np.ndarray:
+    """(N, 3) whole-body CoM of planned configurations (trunk upright), m."""
+    return model.com_in_world_m(model.configuration(np.hstack([q_rad, toe_rad]), trunk_in_world_m))
+
+
+def feedforward(plan: ReplayPlan, spec: BodySpec, model: BodyModel, *, contact_stiffness_n_m: float,
+                toe_stiffness_nm_rad: float, gravity_m_s2: float = 9.81) -> FeedForward:
+    """Ground forces and feed-forward torques of a replay plan (module docstring).
+
+    Parameters
+    ----------
+    plan : the retargeted replay.
+    spec : Wilson's body.
+    model : the rig model (:class:`BodyModel` with ``rig=True``).
+    contact_stiffness_n_m, toe_stiffness_nm_rad : the simulator's sphere and toe springs.
+    gravity_m_s2 : g, m/s².
+    """
+    dt = plan.dt_s
+    n = len(plan.time_s)
+    joints = np.hstack([plan.q_rad, plan.toe_rad])
+    joints_d = np.gradient(joints, dt, axis=0)
+    joints_dd = np.gradient(joints_d, dt, axis=0)
+    trunk = plan.trunk_position_in_world_m
+    trunk_d = np.gradient(trunk, dt, axis=0)
+    trunk_dd = np.gradient(trunk_d, dt, axis=0)
+    configurations = model.configuration(joints, trunk)
+    com = model.com_in_world_m(configurations)
+    com_dd = np.gradient(np.gradient(com, dt, axis=0), dt, axis=0)
+    total = model.body_mass_kg * (com_dd + np.array([0.0, 0.0, gravity_m_s2]))
+    total[:, 2] = np.clip(total[:, 2], 0.0, None)  # the ground cannot pull
+    flight = ~plan.stance.any(axis=1)
+    total[flight] = 0.0
+
+    # each foot's load, and where it acts
+    feet, points, foot_share = [], [], []
+    for k, side in enumerate(SIDES):
+        vertical = plan.load_share[:, k] * total[:, 2]
+        foot = stance_foot_offset(spec, plan.pitch_rad[:, k], vertical, contact_stiffness_n_m=contact_stiffness_n_m,
+                                  toe_stiffness_nm_rad=toe_stiffness_nm_rad, flat_progress=plan.flat_progress[:, k])
+        c, s_ = np.cos(plan.heading_rad[:, k]), np.sin(plan.heading_rad[:, k])
+
+        def world(point, k=k, c=c, s_=s_):
+            return plan.foothold_in_world_m[:, k] + np.column_stack(
+                [c * point[:, 0] - s_ * point[:, 1], s_ * point[:, 0] + c * point[:, 1], point[:, 2]])
+
+        f_share = foot.foot_force_fraction[:, None]
+        feet.append((world(foot.foot_point_m), world(foot.toe_point_m)))
+        foot_share.append(f_share)
+        points.append(f_share * feet[-1][0] + (1.0 - f_share) * feet[-1][1])
+    # each foot pushes towards the CoM (legs as struts: what keeps the hips' moments small); what the
+    # CoM's horizontal acceleration needs beyond that is shared by load, so the feet sum to M (c̈ + g)
+    forces, cops = np.zeros((n, 2, 3)), np.stack(points, axis=1)
+    height = np.maximum(com[:, 2:3] - cops[:, :, 2], 0.05)
+    for k in range(len(SIDES)):
+        vertical = plan.load_share[:, k] * total[:, 2]
+        forces[:, k, :2] = vertical[:, None] * (com[:, :2] - cops[:, k, :2]) / height[:, k:k + 1]
+        forces[:, k, 2] = vertical
+    missing = total[:, :2] - forces[:, :, :2].sum(axis=1)
+    forces[:, :, :2] += plan.load_share[:, :, None] * missing[:, None, :]
+    contacts = []
+    for k, side in enumerate(SIDES):
+        contacts.append(ContactForce(f"{side}_foot", feet[k][0], foot_share[k] * forces[:, k]))
+        contacts.append(ContactForce(f"{side}_toe_link", feet[k][1], (1.0 - foot_share[k]) * forces[:, k]))
+    generalized = model.inverse_dynamics(configurations, model.velocity(joints_d, trunk_d),
+                                         model.velocity(joints_dd, trunk_dd), tuple(contacts))
+    toe_torque = model.toe_torques(generalized)
+    spring = -toe_stiffness_nm_rad * plan.toe_rad
+    # a force F on the trunk, pushed by a planted leg: τ = (∂p_trunk/∂q)ᵀ F = −(∂p_ankle/∂q)ᵀ F
+    jac = model.link_jacobians(configurations, tuple(f"{s}_foot" for s in SIDES))
+    jacobian_t = np.zeros((n, 12, 3))
+    for k in range(len(SIDES)):
+        leg = slice(6 * k, 6 * k + 6)
+        jacobian_t[:, leg, :] = -plan.load_share[:, k, None, None] * np.swapaxes(jac[:, k, :, leg], 1, 2)
+    trunk_com = trunk + np.array([0.0, 0.0, spec.trunk_com_height_m])
+    return FeedForward(tau_nm=model.joint_torques(generalized), qd_rad_s=joints_d[:, :12],
+                       trunk_velocity_in_world_m_s=trunk_d, com_in_world_m=com, foot_force_in_world_n=forces,
+                       cop_in_world_m=cops, rig_force_n=model.base_forces(generalized),
+                       toe_spring_mismatch_nm=toe_torque - spring, trunk_com_in_world_m=trunk_com,
+                       trunk_com_velocity_in_world_m_s=trunk_d, trunk_force_jacobian_t=jacobian_t)
+
+
+__all__ = ["FeedForward", "feedforward", "planned_com"]

@@ -1,0 +1,178 @@
+"""Where a loaded stance foot sits: heel, flat and toe rockers with the contact's give and the passive toe.
+
+A planned stance foot must be where the simulated one will be under its load, to a
+millimetre: a stance leg is stiff along its length, so every millimetre the plan puts a
+loaded foot too high or too low costs tens to hundreds of newtons. Three things move a
+loaded foot against a rigid one (all in the foot's heading frame, x forward, z up):
+
+- **rockers**: with the foot pitched toes-up (``pitch < 0``, heel strike) it rolls on its
+  heel sphere; flat it stands on all its spheres; pitched heel-up (``pitch > 0``, push-off)
+  it turns over the toe;
+- **the contact's give**: each contact sphere is a spring of ``contact_stiffness_n_m``, so a
+  load ``F`` sinks the foot by ``F / (n k)`` with ``n`` the spheres that carry it (one heel
+  sphere on the heel rocker, all of them flat, the toe link's on the toe rocker; blended
+  smoothly in pitch);
+- **the passive toe**: on the toe rocker the toe link carries the load at its spheres,
+  ``ℓ`` ahead of the toe joint, so the toe spring of stiffness ``k_toe`` bends to
+  ``φ = min(pitch, F ℓ / k_toe)``. Heavily loaded, the toe lies flat (``φ = pitch``) and the
+  foot turns about the toe joint; lightly loaded (towards toe-off) the toe straightens and
+  the foot and toe turn together over the toe spheres.
+
+:func:`stance_foot_offset` gives the ankle's displacement from where it is when the
+foot is flat and unloaded (the foothold), the toe angle, and where the ground's force
+acts — on the foot link and on the toe link — for given pitch and load.
+
+Units: m, rad, N, N/m, N·m/rad.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from gaitlab.model.body import BodySpec
+
+#: Pitch (rad) over which the load passes from the heel sphere, or the toe spheres, to the whole sole.
+BLEND_PITCH_RAD = np.radians(2.5)
+#: The toe's bend passes smoothly (over this angle, rad) from lying flat to straightening as the load falls.
+SMOOTH_MIN_RAD = np.radians(3.0)
+
+
+@dataclass(frozen=True)
+class StanceFoot:
+    """A loaded stance foot along a trajectory (heading frame: x forward, z up; origin at the foothold).
+
+    Attributes
+    ----------
+    ankle_offset_m : (N, 3) the ankle minus its flat, unloaded position, m.
+    toe_rad : (N,) toe dorsiflexion, rad (0 = in line with the foot).
+    foot_force_fraction : (N,) share of the foot's load on the foot link (the rest on the toe link).
+    foot_point_m, toe_point_m : (N, 3) ground points where each link's share acts, relative
+        to the foothold's ground point (the ankle's flat position minus the ankle height), m.
+    """
+
+    ankle_offset_m: np.ndarray
+    toe_rad: np.ndarray
+    foot_force_fraction: np.ndarray
+    foot_point_m: np.ndarray
+    toe_point_m: np.ndarray
+
+
+def _ry(angle_rad: np.ndarray) -> np.ndarray:
+    return Rotation.from_euler("y", np.atleast_1d(angle_rad)[:, None]).as_matrix()
+
+
+def _mv(matrix: np.ndarray, vector: np.ndarray) -> np.ndarray:
+    return np.einsum("...ij,...j->...i", matrix, vector)
+
+
+def _smooth_min(a: np.ndarray, b: np.ndarray, width: float) -> np.ndarray:
+    """A C1 minimum of a and b, rounded over ``width`` (polynomial smooth-min)."""
+    h = np.clip(0.5 + 0.5 * (b - a) / width, 0.0, 1.0)
+    return b * (1 - h) + a * h - width * h * (1 - h)
+
+
+def _smoothstep(u: np.ndarray) -> np.ndarray:
+    u = np.clip(u, 0.0, 1.0)
+    return u * u * u * (10 - 15 * u + 6 * u * u)
+
+
+def sole_geometry(spec: BodySpec) -> dict:
+    """Heel sphere, toe joint, toe spheres and metatarsal line of the foot (ankle frame, m)."""
+    heel = next((s for s in spec.spheres if s.switch == "heel"), None)
+    toe_spheres = [s for s in spec.spheres if s.on_toe]
+    foot_spheres = [s for s in spec.spheres if not s.on_toe]
+    met = [s.x_m for s in spec.spheres if s.switch in ("met1", "met5")]
+    return {
+        "heel_x": heel.x_m if heel is not None else -spec.heel_behind_ankle_m,
+        "met_x": float(np.mean(met)) if met else spec.toe_joint_x_m,
+        "toe_lever_m": float(np.mean([s.x_m for s in toe_spheres])) if toe_spheres else spec.toe_length_m / 2,
+        "n_foot": len(foot_spheres), "n_toe": len(toe_spheres),
+        "center_z": spec.sphere_center_z_m,
+    }
+
+
+def loaded_spheres(spec: BodySpec, pitch_rad) -> np.ndarray:
+    """(N,) how many contact spheres carry a foot's load at a pitch: 1 heel sphere, all, or the toe's (blended)."""
+    pitch = np.atleast_1d(np.asarray(pitch_rad, float))
+    g = sole_geometry(spec)
+    heel_weight = _smoothstep(-pitch / BLEND_PITCH_RAD)
+    toe_weight = _smoothstep(pitch / BLEND_PITCH_RAD)
+    return heel_weight + (1.0 - heel_weight - toe_weight) * (g["n_foot"] + g["n_toe"]) + toe_weight * max(g["n_toe"], 1)
+
+
+def stance_foot_offset(spec: BodySpec, pitch_rad, normal_force_n, *, contact_stiffness_n_m: float,
+                       toe_stiffness_nm_rad: float, flat_progress=None, spheres=None) -> StanceFoot:
+    """The loaded stance foot of the module docstring for given pitch and load.
+
+    Parameters
+    ----------
+    spec : body (foot geometry and contact spheres), m.
+    pitch_rad : (N,) foot pitch in its heading frame, rad; < 0 toes up, > 0 heel up.
+    normal_force_n : (N,) the ground's normal force on this foot, N (>= 0).
+    contact_stiffness_n_m : one contact sphere's stiffness, N/m.
+    toe_stiffness_nm_rad : the passive toe's spring, N·m/rad.
+    flat_progress : (N,) 0–1, how far the centre of pressure has moved from the heel to
+        the metatarsal heads on a flat foot (default: midfoot, 0.5).
+    spheres : (N,) the loaded sphere count to sink the foot by (default :func:`loaded_spheres`;
+        a caller may smooth it in time: a load spreads over the sole in tens of ms).
+
+    Returns
+    -------
+    :class:`StanceFoot`.
+    """
+    pitch = np.atleast_1d(np.asarray(pitch_rad, float))
+    force = np.clip(np.broadcast_to(np.asarray(normal_force_n, float), pitch.shape), 0.0, None)
+    g = sole_geometry(spec)
+    r, zc = spec.sphere_radius_m, g["center_z"]
+    heel_weight = _smoothstep(-pitch / BLEND_PITCH_RAD)  # 1 on the heel rocker
+    toe_weight = _smoothstep(pitch / BLEND_PITCH_RAD)  # 1 on the toe rocker
+    spheres = loaded_spheres(spec, pitch) if spheres is None else np.asarray(spheres, float)
+    sink = force / (contact_stiffness_n_m * spheres)
+
+    offset = np.zeros(pitch.shape + (3,))
+    offset[:, 2] = -sink
+    toe_rad = np.zeros_like(pitch)
+    # heel rocker: the heel sphere rolls without slip
+    heel = np.array([g["heel_x"], 0.0, zc])
+    on_heel = pitch < 0
+    if on_heel.any():
+        p = pitch[on_heel]
+        offset[on_heel] += heel + np.column_stack([r * p, 0 * p, 0 * p]) - _mv(_ry(p), heel)
+    # toe rocker: the toe bends to phi = min(pitch, F l / k_toe), the toe spheres roll
+    on_toe = pitch > 0
+    lever = g["toe_lever_m"]
+    joint = np.array([spec.toe_joint_x_m, 0.0, zc])
+    sphere = np.array([lever, 0.0, 0.0])
+    if on_toe.any():
+        p = pitch[on_toe]
+        phi = (_smooth_min(p, force[on_toe] * lever / toe_stiffness_nm_rad, SMOOTH_MIN_RAD)
+               if toe_stiffness_nm_rad > 0 else p)
+        phi = np.clip(phi, 0.0, p)
+        alpha = p - phi  # the toe link's own pitch (tip down)
+        offset[on_toe] += (joint + sphere + np.column_stack([r * alpha, 0 * p, 0 * p])
+                           - _mv(_ry(p), joint) - _mv(_ry(alpha), sphere))
+        toe_rad[on_toe] = phi
+    # where the load acts (ground points relative to the foothold's ground point)
+    progress = 0.5 if flat_progress is None else np.clip(np.asarray(flat_progress, float), 0.0, 1.0)
+    x_flat = g["heel_x"] + (g["met_x"] - g["heel_x"]) * progress
+    x_heel = g["heel_x"] + r * np.minimum(pitch, 0.0)
+    x_foot = np.where(on_heel, heel_weight * x_heel + (1 - heel_weight) * x_flat, x_flat)
+    x_foot = np.where(on_toe, (1 - toe_weight) * x_flat + toe_weight * g["met_x"], x_foot)
+    # the toe link's share: what its spring holds at its spheres, all of it once the toe straightens
+    toe_share = np.zeros_like(pitch)
+    if on_toe.any():
+        p = pitch[on_toe]
+        f = force[on_toe]
+        held = toe_stiffness_nm_rad * toe_rad[on_toe] / lever
+        toe_share[on_toe] = np.where(f > 0, np.clip(held / np.where(f > 0, f, 1.0), 0.0, 1.0), 1.0)
+    x_toe = spec.toe_joint_x_m + lever + r * (pitch - toe_rad).clip(min=0.0)
+    zero = np.zeros_like(pitch)
+    return StanceFoot(
+        ankle_offset_m=offset, toe_rad=toe_rad, foot_force_fraction=1.0 - toe_share,
+        foot_point_m=np.column_stack([x_foot, zero, zero]), toe_point_m=np.column_stack([x_toe, zero, zero]))
+
+
+__all__ = ["BLEND_PITCH_RAD", "StanceFoot", "loaded_spheres", "sole_geometry", "stance_foot_offset"]

@@ -1,0 +1,128 @@
+"""Stance timing of a source trial from its kinematics alone, and the load share between the feet.
+
+A joint-angle trial carries no ground: only where each foot is relative to the trunk. A
+foot on the ground moves BACKWARD relative to a walker's trunk at about the walking speed,
+a swinging foot moves forward; so :func:`detect_stance` calls a foot in stance while its
+heel or its toe tip (sole points from the forward kinematics with the trunk upright at the
+origin) moves backward faster than ``speed_fraction`` of the walking speed, the
+horizontal velocities low-passed at ``lowpass_hz`` (zero phase). The walking speed is the
+median backward speed of those points. Runs shorter than ``debounce_s`` are merged into
+their neighbours. The rule needs no ground height, so it does not depend on how Wilson's
+segments differ from the subject's (the "lower foot is in stance" rule does, badly: on a
+real walk it gave 7 % double support where the force plates say 27 %). Measured on a real
+walk with force plates: events within 6–24 ms of the plates'.
+
+:func:`load_share` is how the weight passes from the trailing to the leading foot in
+double support: a half-cosine in time over the double support (the force plates of a
+real walk follow it within 0.05 of body weight), 1 on a single stance foot.
+
+Units: m, s; side index 0 = left, 1 = right.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy import ndimage
+from scipy.signal import butter, sosfiltfilt
+
+from gaitlab.errors import InputError
+from gaitlab.model.body import SIDES, BodySpec
+from gaitlab.motion.ik import foot_pose
+
+#: A foot is in stance while a sole point moves backward faster than this fraction of the walking speed.
+SPEED_FRACTION = 0.3
+#: Zero-phase low-pass of the sole points' horizontal velocities, Hz.
+LOWPASS_HZ = 10.0
+#: Shortest stance or swing kept, s.
+DEBOUNCE_S = 0.05
+
+
+def runs(mask: np.ndarray) -> list[tuple[int, int]]:
+    """(start, stop) index ranges of the consecutive True values of a 1-D mask."""
+    edges = np.diff(np.concatenate(([0], np.asarray(mask).astype(np.int8), [0])))
+    return list(zip(np.flatnonzero(edges == 1).tolist(), np.flatnonzero(edges == -1).tolist()))
+
+
+def sole_points_m(spec: BodySpec, side: str, q_leg_rad: np.ndarray) -> np.ndarray:
+    """(N, 2, 3) heel and toe-tip sole points of one foot, trunk upright at the origin, m."""
+    ankle, rotation = foot_pose(spec, side, q_leg_rad, np.zeros(3), np.eye(3))
+    heel_x = next((s.x_m for s in spec.spheres if s.switch == "heel"), -spec.heel_behind_ankle_m)
+    tip_x = spec.toe_joint_x_m + spec.toe_length_m
+    points = [np.array([x, 0.0, -spec.ankle_height_m]) for x in (heel_x, tip_x)]
+    return np.stack([ankle + np.einsum("nij,j->ni", rotation, p) for p in points], axis=1)
+
+
+def detect_stance(spec: BodySpec, q_rad: np.ndarray, dt_s: float, *, speed_fraction: float = SPEED_FRACTION,
+                  lowpass_hz: float = LOWPASS_HZ, debounce_s: float = DEBOUNCE_S) -> tuple[np.ndarray, float]:
+    """Stance masks of a uniformly sampled trial from the foot-velocity rule (module docstring).
+
+    Parameters
+    ----------
+    spec : body (segment lengths, foot geometry), m.
+    q_rad : (N, 12) joint angles, rad.
+    dt_s : sample step, s.
+    speed_fraction, lowpass_hz, debounce_s : the rule's parameters (fraction, Hz, s).
+
+    Returns
+    -------
+    stance : (N, 2) bool [left, right].
+    walking_speed_m_s : the median backward speed of the sole points, m/s.
+    """
+    q = np.asarray(q_rad, float)
+    n = len(q)
+    if not 0 < speed_fraction < 1:
+        raise InputError(f"stance detection: speed_fraction must be in (0, 1), got {speed_fraction!r}")
+    if not 0 < lowpass_hz < 0.5 / dt_s:
+        raise InputError(f"stance detection: lowpass_hz must be in (0, {0.5 / dt_s:g}) Hz, got {lowpass_hz!r}")
+    sos = butter(2, lowpass_hz, fs=1.0 / dt_s, output="sos")
+    padlen = min(n - 1, 3 * (2 * len(sos) + 1))
+    velocity = np.stack([
+        sosfiltfilt(sos, np.gradient(sole_points_m(spec, s, q[:, 6 * k:6 * k + 6])[..., 0], dt_s, axis=0),
+                    axis=0, padlen=padlen)
+        for k, s in enumerate(SIDES)], axis=1)  # (N, 2 sides, 2 points) forward velocity relative to the trunk
+    backward = -velocity
+    moving_back = backward[backward > 0]
+    if len(moving_back) == 0:
+        raise InputError("stance detection: no foot ever moves backward relative to the trunk: "
+                         "the trial does not walk forward (x forward in gaitlab's convention)")
+    speed = float(np.median(moving_back))
+    stance = backward.max(axis=2) > speed_fraction * speed
+    k = max(1, int(round(debounce_s / dt_s)))
+    if k > 1:
+        structure = np.ones(k, bool)
+        for i in range(2):
+            padded = np.pad(stance[:, i], k, mode="edge")
+            padded = ndimage.binary_opening(ndimage.binary_closing(padded, structure), structure)
+            stance[:, i] = padded[k:-k]
+    return stance, speed
+
+
+def load_share(stance: np.ndarray) -> np.ndarray:
+    """(N, 2) share of the body's load on each foot: 1 in single stance, a half-cosine in double support.
+
+    In a double support the trailing foot (the one whose stance ends first, or that was in
+    stance before) hands over to the other; a double support at the start or the end of the
+    trial hands over in the same way. Samples with no foot in stance get 0 (a flight phase).
+    """
+    st = np.asarray(stance, bool)
+    n = len(st)
+    share = st.astype(float)
+    for a, b in runs(st.all(axis=1)):
+        before = st[a - 1] if a > 0 else None
+        after = st[b] if b < n else None
+        if after is not None and not after.all():
+            trail = int(np.flatnonzero(~after)[0])  # the foot that leaves
+        elif before is not None and not before.all():
+            trail = int(np.flatnonzero(before)[0])  # the foot that was alone before
+        else:
+            trail = 0
+        u = (np.arange(a, b) - a + 0.5) / (b - a)
+        rise = 0.5 * (1.0 - np.cos(math.pi * u))
+        share[a:b, 1 - trail] = rise
+        share[a:b, trail] = 1.0 - rise
+    return share
+
+
+__all__ = ["DEBOUNCE_S", "LOWPASS_HZ", "SPEED_FRACTION", "detect_stance", "load_share", "runs", "sole_points_m"]
