@@ -98,8 +98,13 @@ def test_pelvis_compensation_references_hips_to_the_upright_frame(tmp_path, pelv
     columns.update({name: np.full(n, pelvis.get(name, 0.0)) for name in ("pelvis_tilt", "pelvis_list", "pelvis_rotation")})
     path = tmp_path / "pelvis.mot"
     write_mot(path, columns)
-    raw, compensated = load_opensim(path), load_opensim(path, pelvis_compensation=True)
+    # a static pose: every column is constant, kept as given (keep_constant) to test the geometry
+    raw = load_opensim(path, pelvis_compensation=False, keep_constant=True)
+    compensated = load_opensim(path, pelvis_compensation=True, keep_constant=True)
+    auto = load_opensim(path, keep_constant=True)  # the file has the three pelvis columns: on
     assert raw.meta["pelvis_compensation"] is False and compensated.meta["pelvis_compensation"] is True
+    assert auto.meta["pelvis_compensation"] is True and auto.meta["pelvis_compensation_source"] == "auto"
+    assert np.array_equal(auto.angles_rad, compensated.angles_rad)
     assert np.abs(raw.angles_rad - angles).max() < 1e-12
     for i, joint in enumerate(ACTUATED_JOINTS):
         want = np.radians(expected.get(joint, 0.0)) + angles[0, i]

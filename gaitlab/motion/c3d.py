@@ -14,6 +14,13 @@ the clinical signs Plug-in Gait already applies to both sides alike:
 
 Samples marked invalid by the C3D residual (< 0) are treated as gaps (NaN), so the
 shared validation interpolates short ones and refuses long ones.
+
+Time: frame ``i`` of the file is at ``(first_frame + i) / rate`` s, ``first_frame`` being
+the header's first frame counted from 0 (ezc3d's ``header/points/first_frame``; frame 1
+of the capture is t = 0). ``meta["time_offset_s"]`` is that first time; the trial's time
+starts at 0. The knee sign is Plug-in Gait's (flexion +). Pelvis compensation is off:
+PiG's ``PelvisAngles`` are not read (the hips stay pelvis-relative) and
+``pelvis_compensation=True`` is refused.
 """
 
 from __future__ import annotations
@@ -60,7 +67,8 @@ def read_angle_table(path: str | Path) -> pd.DataFrame:
         raise InputError(f"{path}: no Plug-in Gait angle outputs (LHipAngles, LKneeAngles, LAnkleAngles, ...): "
                          "export the model outputs from the gait pipeline into the C3D")
     n_frames = points.shape[2]
-    table = {"time": np.arange(n_frames) / rate_hz}
+    first_frame = int(c3d["header"]["points"].get("first_frame", 0))
+    table = {"time": (first_frame + np.arange(n_frames)) / rate_hz}
     for index, label in enumerate(labels):
         if label not in angle_labels:
             continue
@@ -71,15 +79,27 @@ def read_angle_table(path: str | Path) -> pd.DataFrame:
     return pd.DataFrame(table)
 
 
-def load_c3d(path: str | Path, *, allow_missing: bool = False) -> JointTrial:
-    """Load Plug-in Gait angles from a C3D file as a JointTrial (see the module doc)."""
+def load_c3d(path: str | Path, *, allow_missing: bool = False, keep_constant: bool = False,
+             pelvis_compensation: bool | None = None) -> JointTrial:
+    """Load Plug-in Gait angles from a C3D file as a JointTrial (see the module doc).
+
+    Parameters
+    ----------
+    path : the file.
+    allow_missing : fill missing angle components with zeros (at most 6 of 12).
+    keep_constant : keep constant angle components as given instead of taking them as 0.
+    pelvis_compensation : None or False; True is an InputError (not supported for C3D).
+    """
     path = Path(path)
+    if pelvis_compensation:
+        raise InputError(f"{path}: pelvis compensation needs the pelvis orientation, which gaitlab does not read "
+                         "from C3D (LPelvisAngles/RPelvisAngles are not used): use --pelvis-compensation auto|off")
     table = read_angle_table(path)
     names = {side: {key: f"{side.upper()}{point}_{'xyz'[axis]}" for key, (point, axis) in CHANNELS.items()}
              for side in SIDES}
     required = [c for side in SIDES for c in names[side].values()]
     time_s, values, meta = validated_columns(str(path), table, time_column="time", columns=required,
-                                             unit="deg", allow_missing=allow_missing)
+                                             unit="deg", allow_missing=allow_missing, keep_constant=keep_constant)
     rad = {name: np.radians(v) for name, v in values.items()}
     columns: dict[str, np.ndarray] = {}
     for side in SIDES:
@@ -90,6 +110,11 @@ def load_c3d(path: str | Path, *, allow_missing: bool = False) -> JointTrial:
                         f"{side}_knee": rad[n["knee"]], f"{side}_ankle_pitch": rad[n["ankle_pitch"]],
                         f"{side}_ankle_roll": rad[n["ankle_roll"]]})
     meta.update({"format": "c3d", "angle_units_in_file": "deg", "model": "Plug-in Gait",
-                 "sampling_rate_hz": float(1.0 / np.median(np.diff(time_s)))})
+                 "sampling_rate_hz": float(1.0 / np.median(np.diff(time_s))),
+                 "pelvis_compensation": False, "pelvis_compensation_source": "format",
+                 "pelvis_compensation_note": "format: Plug-in Gait hip angles stay pelvis-relative (PelvisAngles unused)",
+                 "knee_angle_sign": 1, "knee_angle_sign_source": "format",
+                 "knee_angle_sign_note": "format: Plug-in Gait KneeAngles x is flexion positive",
+                 "time_offset_s": float(time_s[0])})
     angles = np.column_stack([columns[j] for j in ACTUATED_JOINTS])
     return JointTrial(time_s - time_s[0], angles, str(path), cyclic=False, meta=meta)

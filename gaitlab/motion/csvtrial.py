@@ -7,6 +7,11 @@ unit; every joint column must carry the same one. A joint column without a suffi
 with any other suffix is refused. Other columns are ignored, and lines starting with
 ``#`` are comments (provenance notes). A trial that is one gait cycle meant to loop
 says so with a comment line ``# cyclic: true``.
+
+The angles are already gaitlab's (knee flexion positive, hips relative to the trunk):
+there is no knee sign to choose and no pelvis orientation, so pelvis compensation is
+off (``pelvis_compensation=True`` is refused). ``meta["time_offset_s"]`` is the file's
+first time; the trial's time starts at 0.
 """
 
 from __future__ import annotations
@@ -45,9 +50,23 @@ def _comments(path: Path) -> dict[str, str]:
     return notes
 
 
-def load_csv(path: str | Path, *, allow_missing: bool = False) -> JointTrial:
-    """Load a CSV trial (see the module docstring for the columns and units)."""
+def load_csv(path: str | Path, *, allow_missing: bool = False, keep_constant: bool = False,
+             pelvis_compensation: bool | None = None) -> JointTrial:
+    """Load a CSV trial (see the module docstring for the columns and units).
+
+    Parameters
+    ----------
+    path : the file.
+    allow_missing : fill missing joint columns with zeros (at most 6 of 12).
+    keep_constant : keep constant joint columns as given instead of taking them as 0.
+    pelvis_compensation : None or False (the file has no pelvis orientation); True is
+        an InputError.
+    """
     path = Path(path)
+    if pelvis_compensation:
+        raise InputError(f"{path}: pelvis compensation needs the pelvis orientation (pelvis_tilt, pelvis_list, "
+                         "pelvis_rotation), which a gaitlab CSV does not carry (its hips are already relative to "
+                         "the trunk): use --pelvis-compensation auto|off")
     if path.stat().st_size == 0:
         raise InputError(f"{path}: the file is empty: export the trial again (a 'time' column and one column per joint)")
     try:
@@ -83,11 +102,15 @@ def load_csv(path: str | Path, *, allow_missing: bool = False) -> JointTrial:
     unit = units.pop() if units else "deg"
     wanted = [columns.get(j, f"{j}_{unit}") for j in ACTUATED_JOINTS]
     time_s, values, meta = validated_columns(str(path), table, time_column="time", columns=wanted,
-                                             unit=unit, allow_missing=allow_missing)
+                                             unit=unit, allow_missing=allow_missing, keep_constant=keep_constant)
     scale = np.pi / 180.0 if unit == "deg" else 1.0
     angles = np.column_stack([values[c] * scale for c in wanted])
     cyclic = notes.get("cyclic", "false").lower() in ("true", "yes", "1")
     meta.update({"format": "csv", "angle_units_in_file": unit, "comments": notes,
+                 "pelvis_compensation": False, "pelvis_compensation_source": "format",
+                 "pelvis_compensation_note": "format: gaitlab CSV hip angles are relative to the trunk; no pelvis columns",
+                 "knee_angle_sign": 1, "knee_angle_sign_source": "format",
+                 "knee_angle_sign_note": "format: gaitlab CSV knee is flexion positive",
                  "time_offset_s": float(time_s[0])})
     return JointTrial(time_s - time_s[0], angles, str(path), cyclic=cyclic, meta=meta)
 

@@ -19,7 +19,8 @@ Conversion (Euler sequences of :mod:`gaitlab.motion.trial`, intrinsic):
 
 - hip: yaw -> roll -> pitch about our signed axes (``"ZXY"``) of the thigh rotation,
   either relative to the pelvis (``pelvis_compensation=False``) or relative to the
-  world-upright, heading-aligned frame (``True``, the default: our trunk is held upright
+  world-upright, heading-aligned frame (``True``; ``None``, the default "auto", is on
+  because every clip carries its root (pelvis) rotation: our trunk is held upright
   on the rig while the clip's pelvis tilts 3.5–6 deg, rolls ±4.5 deg and yaws ±7 deg;
   DESIGN.md measured late touch-downs and large lateral trunk motion without it);
 - knee flexion = −(clip knee angle);
@@ -92,15 +93,18 @@ def read_frames(path: str | Path) -> tuple[np.ndarray, str]:
     return frames, str(data.get("Loop", "none"))
 
 
-def load_deepmimic(path: str | Path | None = None, *, pelvis_compensation: bool = True,
-                   allow_missing: bool = False) -> JointTrial:
+def load_deepmimic(path: str | Path | None = None, *, pelvis_compensation: bool | None = None,
+                   allow_missing: bool = False, keep_constant: bool = False) -> JointTrial:
     """Load a DeepMimic humanoid3d clip (default: the embedded walk) as a JointTrial.
 
     Parameters
     ----------
     path : motion file; None for ``humanoid3d_walk``.
     pelvis_compensation : hip angles relative to the world-upright, heading-aligned
-        frame (True) or to the clip's pelvis (False).
+        frame (True, and None: auto, on since the root rotation is always there) or to
+        the clip's pelvis (False).
+    allow_missing, keep_constant : as in :func:`gaitlab.motion.trial.validated_columns`
+        (applied to the converted joint columns).
 
     Returns
     -------
@@ -111,6 +115,11 @@ def load_deepmimic(path: str | Path | None = None, *, pelvis_compensation: bool 
     compensation used.
     """
     path = default_clip_path() if path is None else Path(path)
+    if pelvis_compensation not in (None, True, False):
+        raise InputError(f"{path}: pelvis_compensation must be None (auto), True or False, "
+                         f"got {pelvis_compensation!r}")
+    pelvis_source = "auto" if pelvis_compensation is None else "option"
+    pelvis_compensation = True if pelvis_compensation is None else pelvis_compensation
     frames, loop_mode = read_frames(path)
     cyclic = loop_mode == "wrap"
     if len(frames) < 3:
@@ -138,7 +147,7 @@ def load_deepmimic(path: str | Path | None = None, *, pelvis_compensation: bool 
         table = pd.concat([table, closing], ignore_index=True)
     time_out, values, meta = validated_columns(str(path), table, time_column="time",
                                                columns=ACTUATED_JOINTS, unit="rad",
-                                               allow_missing=allow_missing)
+                                               allow_missing=allow_missing, keep_constant=keep_constant)
 
     position_in_world = Y_UP_TO_Z_UP.apply(frames[:, _ROOT_POSITION])
     pelvis = Rotation.from_euler("z", -heading_rad(rotation_root)[:, None]) * rotation_root
@@ -152,6 +161,13 @@ def load_deepmimic(path: str | Path | None = None, *, pelvis_compensation: bool 
         "source_frames": len(frames),
         "frame_interval_s": float(np.median(frames[:-1, 0])),
         "pelvis_compensation": bool(pelvis_compensation),
+        "pelvis_compensation_source": pelvis_source,
+        "pelvis_compensation_note": (f"{pelvis_source}: " + ("on" if pelvis_compensation else "off")
+                                     + (" (the clip's root rotation is the pelvis orientation)"
+                                        if pelvis_source == "auto" else "")),
+        "knee_angle_sign": -1, "knee_angle_sign_source": "format",
+        "knee_angle_sign_note": "format: the DeepMimic knee is a revolute joint about +z (right), negative in flexion",
+        "time_offset_s": 0.0,
         "angle_units_in_file": "quaternion (w,x,y,z) and rad",
         "root_position_in_world_m": np.round(position_in_world, 6).tolist(),
         "root_advance_m": advance_m,

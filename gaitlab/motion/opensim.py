@@ -1,8 +1,14 @@
-"""OpenSim ``.mot`` / ``.sto`` joint-angle files (inverse kinematics, AddBiomechanics).
+"""OpenSim ``.mot`` / ``.sto`` joint-angle files (inverse kinematics, Moco, AddBiomechanics).
 
 Format: header lines up to ``endheader`` (``inDegrees=yes|no`` states the unit; the
 file is refused without it), then a tab-separated table with a ``time`` column (s) and
-one column per coordinate. Columns used (``_r``/``_l``), extra columns ignored:
+one column per coordinate. Column names are either plain coordinate names
+(``hip_flexion_r``, IK output) or OpenSim 4 / Moco state paths
+(``/jointset/hip_r/hip_flexion_r/value``): a path ending in ``/value`` is read as its
+coordinate (the segment before ``/value``; so is a plain ``pro_sup_r/value``), every
+other path (``.../speed``, ``/forceset/.../activation``, ...) is ignored. A file that
+holds one coordinate we use under both forms is refused (keep one column). Extra
+columns are ignored. Columns used (``_r``/``_l``):
 
 - ``hip_flexion``, ``hip_adduction``, ``hip_rotation``: the hip joint of gait2392,
   Hamner and Rajagopal applies flexion -> adduction -> internal rotation about axes
@@ -10,27 +16,48 @@ one column per coordinate. Columns used (``_r``/``_l``), extra columns ignored:
   decomposed into our chain order yaw -> roll -> pitch (see :mod:`gaitlab.motion.trial`),
   so the thigh ends up where the model puts it;
 - ``knee_angle``: NEGATIVE in flexion in gait2392/Hamner, POSITIVE in Rajagopal and
-  AddBiomechanics models. ``knee_flexion_sign=None`` (default) reads the convention
-  from the data (walking knees are flexed: a mostly negative column is gait2392-style,
-  our knee = −knee_angle) and records it in ``meta["knee_angle_sign"]``;
+  AddBiomechanics models. ``knee_flexion_sign=None`` (default, ``--knee-sign auto``)
+  reads the convention from the data: a walking knee's largest excursions are
+  flexion, so the sign of the mean of the 10 % largest-magnitude ``knee_angle``
+  samples (both knees) is the flexion sign — unlike the median, this is not fooled by
+  a mostly static trial standing in slight hyperextension. The sign applied and how it
+  was chosen are in ``meta["knee_angle_sign"]``, ``meta["knee_angle_sign_source"]``
+  (``"auto"`` or ``"option"``) and ``meta["knee_angle_sign_note"]``;
 - ``ankle_angle`` (dorsiflexion +) -> ankle pitch; ``subtalar_angle`` (inversion +) ->
   ankle roll. The models' talocrural and subtalar axes are oblique; mapping them onto
-  Wilson's orthogonal pitch/roll axes is an approximation;
+  Wilson's orthogonal pitch/roll axes is an approximation. Models that lock the
+  subtalar joint write it as a constant (0 in Rajagopal, often 15 deg in gait2392
+  subjects); constant joint columns are taken as 0 (see
+  :func:`gaitlab.motion.trial.validated_columns`, ``keep_constant``);
 - ``pelvis_tilt``, ``pelvis_list``, ``pelvis_rotation`` (ground -> pelvis applied tilt
   about z, list about x, rotation about y of OpenSim's y-up ground, x forward, z right)
-  enable ``pelvis_compensation``: hip angles relative to the world-upright,
+  for ``pelvis_compensation``: hip angles relative to the world-upright,
   heading-aligned frame instead of the pelvis.
 
-Pelvis compensation is OFF by default here (ON for the DeepMimic clip): an OpenSim
-file's hip angles are what the user's IK reported and plotted, and the model's pelvis
-frame is defined by bony landmarks (ASIS/PSIS) whose plane is not level in upright
-standing, so referencing the hips to the world adds that static pelvis tilt to hip
-flexion. Turn it on to replay on the rig with the trunk held upright; ``meta`` says
-which was used.
+Pelvis compensation is AUTO by default (``pelvis_compensation=None``): ON when the file
+has the three pelvis orientation columns, OFF otherwise (with a warning when only some
+are there). Why on: the rig holds Wilson's trunk upright and heading-aligned, so hip
+angles referenced to the world-upright frame put the thighs — and so the feet — where
+the subject's were; pelvis-relative angles replayed under an upright trunk would leave
+out the subject's pelvis tilt (the model pelvis frame, defined by ASIS/PSIS, tilts
+forward in upright walking), list and rotation, misplacing every foot contact. The
+replayed hip angles then differ from the numbers the IK reported by that pelvis
+motion; ``pelvis_compensation=False`` (``--pelvis-compensation off``) replays the raw
+pelvis-relative angles, and ``True`` requires the pelvis columns. ``meta`` says which
+was applied (``pelvis_compensation``, ``pelvis_compensation_source``, ``..._note``).
+
+Header counts: ``nRows``/``nColumns`` that disagree with a table that is itself complete
+(no ragged rows, every cell numeric, time increasing — checked by the shared
+validation) are a stale header, e.g. a Moco ``.mot`` with ``nRows=230`` over 131 rows:
+a warning in ``meta["warnings"]``, the table is used as it is. Ragged rows (a cell
+more or fewer than the column header) are refused.
+
+``meta["time_offset_s"]`` is the file's first time; the trial's time starts at 0.
 """
 
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -43,6 +70,10 @@ from gaitlab.motion.trial import (JointTrial, clinical_hip_rotation, hip_angles,
                                   upright_hip_rotation, validated_columns)
 
 PELVIS_COLUMNS = ("pelvis_tilt", "pelvis_list", "pelvis_rotation")
+#: Fraction of the knee samples, the largest in magnitude, whose mean sign is the flexion sign.
+KNEE_SIGN_TOP_FRACTION = 0.10
+#: Cell texts read as NaN (pandas' defaults except the empty string, which marks a short row).
+NA_TEXTS = ["NaN", "nan", "-nan", "-NaN", "NA", "N/A", "n/a", "#N/A", "NULL", "null", "None", "<NA>"]
 
 
 def side_columns(side: str) -> dict[str, str]:
@@ -50,6 +81,19 @@ def side_columns(side: str) -> dict[str, str]:
     return {"hip_flexion": f"hip_flexion_{side}", "hip_adduction": f"hip_adduction_{side}",
             "hip_rotation": f"hip_rotation_{side}", "knee": f"knee_angle_{side}",
             "ankle_pitch": f"ankle_angle_{side}", "ankle_roll": f"subtalar_angle_{side}"}
+
+
+def coordinate_of(column: str) -> str | None:
+    """The coordinate whose value a column holds, or None for other state columns.
+
+    ``/jointset/hip_r/hip_flexion_r/value`` -> ``hip_flexion_r``; ``pro_sup_r/value`` ->
+    ``pro_sup_r``; ``hip_flexion_r`` -> itself; ``/jointset/hip_r/hip_flexion_r/speed``,
+    ``/forceset/soleus_r/activation`` -> None.
+    """
+    name = column.strip()
+    if name.endswith("/value"):
+        return name[: -len("/value")].rstrip("/").rsplit("/", 1)[-1] or None
+    return None if "/" in name else name
 
 
 def read_header(path: Path) -> tuple[dict[str, str], int]:
@@ -70,27 +114,85 @@ def read_header(path: Path) -> tuple[dict[str, str], int]:
 
 
 def read_table(path: str | Path) -> tuple[pd.DataFrame, str, dict[str, str]]:
-    """Parsed table, angle unit ("deg"/"rad") and header of an OpenSim file."""
+    """Parsed table (cells as text, columns as in the file), angle unit ("deg"/"rad") and header.
+
+    Refuses a missing ``inDegrees`` and ragged rows; header counts are not checked here
+    (see :func:`header_count_warnings`).
+    """
     path = Path(path)
     header, n_header = read_header(path)
     in_degrees = header.get("indegrees", "").lower()
     if in_degrees not in ("yes", "no"):
         raise InputError(f"{path}: header has no inDegrees=yes|no line: add one before endheader")
+    options = dict(skiprows=n_header, dtype=str, keep_default_na=False, na_values=NA_TEXTS, index_col=False)
     try:
-        table = pd.read_csv(path, sep="\t", skiprows=n_header, dtype=str, skipinitialspace=True)
-        if table.shape[1] == 1:  # some writers separate with spaces
-            table = pd.read_csv(path, sep=r"\s+", skiprows=n_header, dtype=str)
+        with warnings.catch_warnings():  # index_col=False drops trailing tabs with a ParserWarning
+            warnings.simplefilter("ignore", pd.errors.ParserWarning)
+            table = pd.read_csv(path, sep="\t", skipinitialspace=True, **options)
+            if table.shape[1] == 1:  # some writers separate with spaces
+                table = pd.read_csv(path, sep=r"\s+", **options)
     except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeError) as error:
         raise InputError(f"{path}: cannot read the table after endheader: {' '.join(str(error).split())}: "
                          "fix that line") from error
     table.columns = [str(c).strip() for c in table.columns]
-    for key, actual in (("nrows", len(table)), ("ncolumns", table.shape[1])):
-        declared = header.get(key)
-        if declared is not None and declared.strip().isdigit() and int(declared) != actual:
-            name = {"nrows": "nRows", "ncolumns": "nColumns"}[key]
-            raise InputError(f"{path}: header says {name}={declared} but the table has {actual}: the file is "
-                             f"truncated or was edited; fix {name} or re-export it")
-    return table, "deg" if in_degrees == "yes" else "rad", header
+    blank = table.eq("")
+    trailing = [c for c in table.columns if c.startswith("Unnamed:") and blank[c].all()]
+    table = table.drop(columns=trailing)
+    blank = blank.drop(columns=trailing)
+    if len(table.columns) and blank.iloc[:, -1].any():
+        row = int(np.flatnonzero(blank.iloc[:, -1].to_numpy())[0])
+        cells = int((~blank.iloc[row].to_numpy()[::-1]).argmax())
+        raise InputError(f"{path}: table row {row} (line {n_header + 2 + row}) has {table.shape[1] - cells} "
+                         f"cells but the column header names {table.shape[1]}: the file is truncated or was "
+                         "edited; fix that line or re-export the file")
+    return table.mask(blank), "deg" if in_degrees == "yes" else "rad", header
+
+
+def header_count_warnings(path: str | Path, header: dict[str, str], table: pd.DataFrame,
+                          time_s: np.ndarray) -> list[str]:
+    """Messages for header ``nRows``/``nColumns`` that disagree with a complete, valid table."""
+    messages = []
+    for key, name, actual in (("nrows", "nRows", len(table)), ("ncolumns", "nColumns", table.shape[1])):
+        declared = header.get(key, "").strip()
+        if declared.isdigit() and int(declared) != actual:
+            messages.append(f"{path}: header says {name}={declared} but the complete table has {actual} "
+                            f"({'rows' if key == 'nrows' else 'columns'}, time {time_s[0]:.3f}-{time_s[-1]:.3f} s): "
+                            f"the header count is stale; the table is used as it is (fix {name} to silence this)")
+    return messages
+
+
+def coordinate_table(path: Path, table: pd.DataFrame, used: set[str]) -> tuple[pd.DataFrame, dict[str, str]]:
+    """The table with one column per coordinate value, named by coordinate.
+
+    Returns the renamed table (``time`` and coordinate columns; other states dropped)
+    and ``{coordinate: column in the file}`` for the coordinates in ``used``.
+    """
+    sources: dict[str, list[str]] = {}
+    for column in table.columns:
+        coordinate = "time" if column == "time" else coordinate_of(column)
+        if coordinate is not None:
+            sources.setdefault(coordinate, []).append(column)
+    for coordinate, columns in sources.items():
+        if len(columns) > 1 and coordinate in used | {"time"}:
+            raise InputError(f"{path}: columns {' and '.join(repr(c) for c in columns)} both hold coordinate "
+                             f"{coordinate!r}: keep one of them")
+    keep = {columns[0]: coordinate for coordinate, columns in sources.items()}
+    renamed = table[list(keep)].rename(columns=keep)
+    return renamed, {c: sources[c][0] for c in sorted(used) if c in sources}
+
+
+def guess_knee_sign(knees: list[np.ndarray]) -> tuple[int, str]:
+    """Flexion sign (+1/-1) of ``knee_angle`` columns from their largest-magnitude samples."""
+    values = np.concatenate(knees) if knees else np.zeros(0)
+    if not values.size or not np.any(values):
+        return 1, "auto: no moving knee_angle column to read; +1 (flexion positive) assumed"
+    magnitude = np.abs(values)
+    top = values[magnitude >= np.quantile(magnitude, 1.0 - KNEE_SIGN_TOP_FRACTION)]
+    mean = float(top.mean())
+    sign = -1 if mean < 0 else 1
+    model = "flexion negative (gait2392/Hamner)" if sign < 0 else "flexion positive (Rajagopal/AddBiomechanics)"
+    return sign, (f"auto: the {KNEE_SIGN_TOP_FRACTION:.0%} largest-magnitude knee_angle samples average "
+                  f"{mean:+.3g} (file unit): {model}")
 
 
 def _from_opensim_frame(rotation: Rotation) -> Rotation:
@@ -99,43 +201,76 @@ def _from_opensim_frame(rotation: Rotation) -> Rotation:
     return y_up_to_z_up * rotation * y_up_to_z_up.inv()
 
 
-def load_opensim(path: str | Path, *, allow_missing: bool = False, pelvis_compensation: bool = False,
-                 knee_flexion_sign: int | None = None) -> JointTrial:
+def load_opensim(path: str | Path, *, allow_missing: bool = False, pelvis_compensation: bool | None = None,
+                 knee_flexion_sign: int | None = None, keep_constant: bool = False) -> JointTrial:
     """Load an OpenSim ``.mot``/``.sto`` file as a JointTrial.
 
     Parameters
     ----------
     path : the file.
-    allow_missing : fill missing joint columns with zeros (listed in meta).
+    allow_missing : fill missing joint columns with zeros (listed in meta; at most 6 of 12).
     pelvis_compensation : reference hip angles to the world-upright, heading-aligned
-        frame using the pelvis columns (required then).
+        frame using the pelvis columns. None (auto): when the file has all three pelvis
+        orientation columns; True: required (InputError naming the missing columns);
+        False: hip angles stay relative to the pelvis.
     knee_flexion_sign : +1 when ``knee_angle`` is positive in flexion (Rajagopal), -1
-        when negative (gait2392); None reads it from the data.
+        when negative (gait2392); None reads it from the data (module doc).
+    keep_constant : keep constant joint columns as given instead of taking them as 0.
+
+    Returns
+    -------
+    A JointTrial starting at t = 0; ``meta`` holds ``time_offset_s`` (the file's first
+    time, s), ``source_columns`` (coordinate -> column in the file), the pelvis and knee
+    choices, ``constant_columns_zeroed`` and ``warnings``.
     """
     path = Path(path)
-    table, unit, header = read_table(path)
+    if pelvis_compensation not in (None, True, False):
+        raise InputError(f"{path}: pelvis_compensation must be None (auto), True or False, "
+                         f"got {pelvis_compensation!r}")
+    if knee_flexion_sign not in (None, -1, 1):
+        raise InputError(f"{path}: knee_flexion_sign must be -1, +1 or None, got {knee_flexion_sign!r}")
+    raw, unit, header = read_table(path)
     names = {side: side_columns(side) for side in SIDES}
     required = [c for side in SIDES for c in names[side].values()]
-    if pelvis_compensation:
-        required += [c for c in PELVIS_COLUMNS if c not in required]
-    time_s, values, meta = validated_columns(str(path), table, time_column="time", columns=required,
-                                             unit=unit, allow_missing=allow_missing)
+    table, source_columns = coordinate_table(path, raw, set(required) | set(PELVIS_COLUMNS))
+    pelvis_found = [c for c in PELVIS_COLUMNS if c in table.columns]
+    pelvis_missing = [c for c in PELVIS_COLUMNS if c not in table.columns]
+    pelvis_warning = None
+    if pelvis_compensation is None:
+        compensate = not pelvis_missing
+        pelvis_source = "auto"
+        pelvis_note = ("auto: the file has " + ", ".join(PELVIS_COLUMNS) if compensate
+                       else "auto: no " + "/".join(pelvis_missing) + " column(s): hip angles stay pelvis-relative")
+        if pelvis_found and pelvis_missing:
+            pelvis_warning = (f"{path}: pelvis compensation is off: the file has {', '.join(pelvis_found)} but no "
+                              f"{', '.join(pelvis_missing)}; add them to reference the hips to the upright trunk")
+    else:
+        compensate, pelvis_source = bool(pelvis_compensation), "option"
+        pelvis_note = "option: " + ("on" if compensate else "off")
+        if compensate and pelvis_missing:
+            raise InputError(f"{path}: pelvis compensation needs the pelvis orientation but column(s) "
+                             f"{', '.join(pelvis_missing)} are missing: add them, or use --pelvis-compensation "
+                             "auto|off (pelvis_compensation=None/False)")
+    time_s, values, meta = validated_columns(str(path), table, time_column="time", columns=required, unit=unit,
+                                             allow_missing=allow_missing, keep_constant=keep_constant,
+                                             optional=PELVIS_COLUMNS if compensate else ())
+    for message in header_count_warnings(path, header, raw, time_s) + ([pelvis_warning] if pelvis_warning else []):
+        warnings.warn(message, stacklevel=2)
+        meta["warnings"].append(message)
     scale = np.pi / 180.0 if unit == "deg" else 1.0
     rad = {name: v * scale for name, v in values.items()}
 
-    measured_knees = [rad[names[s]["knee"]] for s in SIDES if names[s]["knee"] not in meta["filled_with_zeros"]]
-    knees = np.concatenate(measured_knees or [np.zeros(1)])
     if knee_flexion_sign is None:
-        knee_flexion_sign = -1 if np.median(knees) < 0 else 1
-        knee_note = "auto: knee_angle mostly " + ("negative (gait2392/Hamner)" if knee_flexion_sign < 0
-                                                  else "positive (Rajagopal/AddBiomechanics)")
-    elif knee_flexion_sign in (-1, 1):
-        knee_note = "given"
+        unused = set(meta["filled_with_zeros"]) | set(meta["constant_columns_zeroed"])
+        knee_flexion_sign, knee_note = guess_knee_sign(
+            [values[names[s]["knee"]] for s in SIDES if names[s]["knee"] not in unused])
+        knee_source = "auto"
     else:
-        raise InputError(f"{path}: knee_flexion_sign must be -1, +1 or None, got {knee_flexion_sign!r}")
+        knee_source = "option"
+        knee_note = "option: knee_angle " + ("positive" if knee_flexion_sign > 0 else "negative") + " in flexion"
 
     rotation_pelvis = None
-    if pelvis_compensation:
+    if compensate:
         tilt, tilt_list, rotation = (rad[c] for c in PELVIS_COLUMNS)
         rotation_pelvis = _from_opensim_frame(Rotation.from_euler("ZXY", np.column_stack([tilt, tilt_list, rotation])))
 
@@ -151,8 +286,10 @@ def load_opensim(path: str | Path, *, allow_missing: bool = False, pelvis_compen
                         f"{side}_knee": knee_flexion_sign * rad[n["knee"]],
                         f"{side}_ankle_pitch": rad[n["ankle_pitch"]], f"{side}_ankle_roll": rad[n["ankle_roll"]]})
     meta.update({"format": "opensim", "angle_units_in_file": unit, "header": header,
-                 "pelvis_compensation": bool(pelvis_compensation),
-                 "knee_angle_sign": int(knee_flexion_sign), "knee_angle_sign_source": knee_note,
-                 "time_offset_s": float(time_s[0])})
+                 "source_columns": source_columns,
+                 "pelvis_compensation": compensate, "pelvis_compensation_source": pelvis_source,
+                 "pelvis_compensation_note": pelvis_note,
+                 "knee_angle_sign": int(knee_flexion_sign), "knee_angle_sign_source": knee_source,
+                 "knee_angle_sign_note": knee_note, "time_offset_s": float(time_s[0])})
     angles = np.column_stack([columns[j] for j in ACTUATED_JOINTS])
     return JointTrial(time_s - time_s[0], angles, str(path), cyclic=False, meta=meta)

@@ -36,6 +36,15 @@ from gaitlab.model import ACTUATED_JOINTS, joint_axis
 MIN_DURATION_S = 0.4
 #: Longest NaN gap (time between the valid samples around it, s) that is interpolated.
 MAX_GAP_S = 0.050
+#: A joint column whose peak-to-peak range is below this (in the file's unit, deg or rad)
+#: over the whole trial is *constant*: a coordinate locked in the source model.
+CONSTANT_PTP = 1e-6
+#: "deg" declared but radians suspected when every |value| <= this (pi/2: no walking
+#: joint passes 90 deg in radians) ...
+RADIANS_PEAK_MAX = float(np.pi / 2)
+#: ... and some column moves at least this much (0.5: 29 deg in radians, less than a
+#: walking knee or hip moves; 0.5 deg in degrees, more than the rest of such a file).
+RADIANS_RANGE_MIN = 0.5
 
 
 @dataclass(frozen=True)
@@ -171,44 +180,74 @@ def validated_columns(
     unit: str,
     allow_missing: bool = False,
     optional: Sequence[str] = (),
+    keep_constant: bool = False,
 ) -> tuple[np.ndarray, dict[str, np.ndarray], dict]:
     """Check a loaded table and return its time and angle columns in the file's unit.
 
-    Checks, each raising :class:`InputError` naming ``source`` and the column: the time
-    column and every name in ``columns`` exist (missing ones are filled with zeros and
-    listed in ``meta["filled_with_zeros"]`` when ``allow_missing``); every cell is
-    numeric and finite; time is strictly increasing; the trial lasts at least
-    :data:`MIN_DURATION_S`; NaN gaps last at most :data:`MAX_GAP_S` (measured between
-    the valid samples around the gap; shorter gaps are interpolated linearly in time,
-    with a warning in ``meta["warnings"]``); the values fit the declared unit — a
-    "deg" table whose every |value| < 3.2 while no column moves 5 units looks like
-    radians; a "rad" table with any |value| > 2π looks like degrees.
+    Checks, each raising :class:`InputError` naming ``source`` and the column:
+
+    - the time column and every joint column in ``columns`` exist; with ``allow_missing``
+      missing ones are filled with zeros and listed in ``meta["filled_with_zeros"]``, but
+      not more than half of ``columns`` (a table whose columns mostly fail to match is
+      not a trial of these joints);
+    - every cell is numeric and finite; time is strictly increasing; the trial lasts at
+      least :data:`MIN_DURATION_S`;
+    - NaN gaps last at most :data:`MAX_GAP_S` (measured between the valid samples around
+      the gap); shorter gaps are interpolated linearly in time, with a warning;
+    - the values fit the declared unit (joint columns only). A "rad" table with any
+      |value| > 2π looks like degrees. A "deg" table looks like radians when every
+      |value| <= :data:`RADIANS_PEAK_MAX` (π/2) *and* some column moves at least
+      :data:`RADIANS_RANGE_MIN` (0.5): read as radians that is a walk (a joint swinging
+      >= 29 deg, none beyond 90 deg), read as degrees a pose held within ±1.6 deg that
+      still moves half a degree. A nearly static degrees trial (every angle under a few
+      degrees) passes as long as some angle exceeds 1.6 deg or nothing moves 0.5 deg.
+      Limits: a degrees file held within ±1.6 deg at every joint yet moving >= 0.5 deg
+      is refused, and a radians file labelled degrees that moves less than 29 deg (not
+      a walk) is not caught.
+
+    Constant joint columns: a column of ``columns`` whose peak-to-peak range over the
+    trial is below :data:`CONSTANT_PTP` (1e-6 of the file's unit) is a coordinate locked
+    in the source model (e.g. gait2392's ``subtalar_angle`` at 15 deg: replayed it puts
+    the foot on its edge). It is set to 0 with a warning naming it and its value, and
+    listed in ``meta["constant_columns_zeroed"]`` (column -> value in the file's unit);
+    ``keep_constant`` keeps it as given (listed in ``meta["constant_columns_kept"]``).
 
     Parameters
     ----------
     source : file name (or label) used in messages.
     table : the parsed table, one column per source channel.
     time_column : name of the time column (s).
-    columns : required angle columns; ``optional`` are validated when present.
+    columns : required joint columns; ``optional`` (e.g. pelvis orientation) are
+        validated when present but never zero-filled, zeroed or unit-checked.
     unit : "deg" or "rad", the unit the file declares for the angle columns.
+    allow_missing : fill missing joint columns with zeros (at most half of them).
+    keep_constant : keep constant joint columns instead of zeroing them.
 
     Returns
     -------
     time_s : (T,) the file's times in s (not shifted).
-    values : column name -> (T,) float array in the file's unit (zeros when filled).
-    meta : {"filled_with_zeros": [...], "warnings": [...]}.
+    values : column name -> (T,) float array in the file's unit (zeros when filled or
+        zeroed).
+    meta : {"filled_with_zeros": [...], "warnings": [...], "constant_columns_zeroed":
+        {...}, "constant_columns_kept": {...}}.
     """
     if unit not in ("deg", "rad"):
         raise InputError(f"{source}: unknown angle unit {unit!r}: declare deg or rad")
-    meta: dict = {"filled_with_zeros": [], "warnings": []}
+    meta: dict = {"filled_with_zeros": [], "warnings": [], "constant_columns_zeroed": {},
+                  "constant_columns_kept": {}}
     if time_column not in table.columns:
         raise InputError(f"{source}: no {time_column!r} column (seconds): add one")
     missing = [c for c in columns if c not in table.columns]
     if missing and not allow_missing:
         raise InputError(f"{source}: missing column(s) {', '.join(missing)}: add them, "
                          "or pass --allow-missing (allow_missing=True) to fill them with zeros")
+    if len(missing) > len(columns) / 2:
+        raise InputError(f"{source}: {len(missing)} of {len(columns)} joint columns are missing "
+                         f"({', '.join(missing[:4])}{', ...' if len(missing) > 4 else ''}): --allow-missing fills "
+                         "at most half of them; rename the columns to the expected names")
     meta["filled_with_zeros"] = missing
     present = [c for c in (*columns, *optional) if c in table.columns]
+    joints = [c for c in columns if c in table.columns]
 
     numeric: dict[str, np.ndarray] = {}
     for name in (time_column, *present):
@@ -257,22 +296,47 @@ def validated_columns(
                                  f"{MAX_GAP_S * 1e3:.0f} ms: fill it in the source or trim the trial")
         series = pd.Series(values, index=time_s)
         numeric[name] = series.interpolate(method="index", limit_area="inside").to_numpy()
-        message = f"{source}: column {name!r}: interpolated {int(nan.sum())} NaN sample(s) in gaps <= 50 ms"
-        warnings.warn(message, stacklevel=3)
-        meta["warnings"].append(message)
+        _warn(meta, f"{source}: column {name!r}: interpolated {int(nan.sum())} NaN sample(s) in gaps <= 50 ms")
 
-    if numeric:
-        block = np.column_stack(list(numeric.values()))
-        largest_range = float(np.ptp(block, axis=0).max())
-        if unit == "deg" and np.abs(block).max() < 3.2 and largest_range < 5.0:
-            raise InputError(f"{source}: angles declared in degrees but every |value| < 3.2 and no column moves "
-                             f"5 deg (largest range {largest_range:.2f}): they look like radians; declare rad")
-        if unit == "rad" and np.abs(block).max() > 2 * np.pi:
-            worst = max(numeric, key=lambda c: np.abs(numeric[c]).max())
-            raise InputError(f"{source}: column {worst!r}: angles declared in radians but "
-                             f"|value| reaches {np.abs(numeric[worst]).max():.1f} > 2*pi: they look like "
-                             "degrees; declare deg")
+    if joints:
+        _check_unit(source, {c: numeric[c] for c in joints}, unit)
+        for name in joints:
+            values = numeric[name]
+            if np.ptp(values) >= CONSTANT_PTP:
+                continue
+            value = round(float(np.mean(values)), 9) + 0.0  # + 0.0: no "-0.0"
+            if keep_constant:
+                meta["constant_columns_kept"][name] = value
+                continue
+            meta["constant_columns_zeroed"][name] = value
+            numeric[name] = np.zeros_like(values)
+            _warn(meta, f"{source}: column {name!r} is constant at {value:g} {unit} over the whole trial "
+                        "(a coordinate locked in the model): taken as 0 rad; pass --keep-constant "
+                        "(keep_constant=True) to replay it as given")
 
     for name in missing:
         numeric[name] = np.zeros_like(time_s)
     return time_s, numeric, meta
+
+
+def _warn(meta: dict, message: str) -> None:
+    """Record a loader warning in ``meta["warnings"]`` and emit it as a UserWarning."""
+    warnings.warn(message, stacklevel=4)
+    meta["warnings"].append(message)
+
+
+def _check_unit(source: str, joints: dict[str, np.ndarray], unit: str) -> None:
+    """Refuse joint columns whose numbers contradict the declared unit (see validated_columns)."""
+    peak = {c: float(np.abs(v).max()) for c, v in joints.items()}
+    if unit == "rad":
+        worst = max(peak, key=peak.get)
+        if peak[worst] > 2 * np.pi:
+            raise InputError(f"{source}: column {worst!r}: angles declared in radians but |value| reaches "
+                             f"{peak[worst]:.1f} > 2*pi: they look like degrees; declare deg")
+        return
+    ranges = {c: float(np.ptp(v)) for c, v in joints.items()}
+    widest = max(ranges, key=ranges.get)
+    if max(peak.values()) <= RADIANS_PEAK_MAX and ranges[widest] >= RADIANS_RANGE_MIN:
+        raise InputError(f"{source}: angles declared in degrees but every |value| <= {max(peak.values()):.2f} "
+                         f"(< pi/2) while column {widest!r} moves {ranges[widest]:.2f}: that is a walk in radians "
+                         "(a pose held within 1.6 deg in degrees); they look like radians; declare rad")
