@@ -72,8 +72,17 @@ def build_parser() -> argparse.ArgumentParser:
     length.add_argument("--duration", type=_positive_float, default=None, metavar="S", help="seconds to replay")
     g.add_argument("--allow-missing", action="store_true", help="fill missing joint columns with zeros (recorded)")
     g.add_argument("--lowpass", type=_positive_float, default=None, metavar="HZ", help="low-pass the trial (Hz)")
-    g.add_argument("--no-pelvis-compensation", action="store_true",
-                   help="use the clip's raw pelvis-relative hip angles instead of world-referenced ones")
+    g.add_argument("--pelvis-compensation", choices=("auto", "on", "off"), default="auto",
+                   help="hip angles referenced to the world-upright frame (the rig holds the trunk upright, so "
+                        "the thighs go where the subject's were) instead of the pelvis; auto (default): on when "
+                        "the trial carries the pelvis orientation (OpenSim pelvis_tilt/list/rotation, the "
+                        "DeepMimic root), off otherwise; on: required")
+    g.add_argument("--knee-sign", choices=("auto", "flexion-positive", "flexion-negative"), default="auto",
+                   help="OpenSim files: sign of knee_angle in flexion (Rajagopal +, gait2392 -); auto (default) "
+                        "reads it from the largest knee samples; other formats fix it themselves")
+    g.add_argument("--keep-constant", action="store_true",
+                   help="replay joint columns that never move (locked coordinates, e.g. a subtalar at 15 deg) "
+                        "as given instead of taking them as 0")
     g.add_argument("--retarget", choices=("none", "stance"), default="none",
                    help="experiment 2: 'stance' retargets the trial through the closed-form IK so each stance "
                         "foot holds still (beyond the thesis; experimental: cuts slip, loses the heel strike)")
@@ -157,7 +166,8 @@ def _dispatch(args) -> int:
         else:
             replay = dict(trial_path=args.trial, strides=args.strides, duration_s=args.duration,
                           allow_missing=args.allow_missing, lowpass_hz=args.lowpass,
-                          pelvis_compensation=not args.no_pelvis_compensation, preset_name=args.preset,
+                          pelvis_compensation={"auto": None, "on": True, "off": False}[args.pelvis_compensation],
+                          knee_sign=args.knee_sign, keep_constant=args.keep_constant, preset_name=args.preset,
                           out=args.out, **subject)
             if args.retarget != "none":
                 replay["retarget"] = args.retarget

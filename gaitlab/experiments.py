@@ -259,13 +259,15 @@ def parse_lock(text: str) -> tuple[str, ...]:
     return names
 
 
-def _load_replay_trial(trial_path, strides, duration_s, allow_missing, lowpass_hz, pelvis_compensation, dt_s):
+def _load_replay_trial(trial_path, strides, duration_s, allow_missing, lowpass_hz, pelvis_compensation, dt_s, *,
+                       knee_sign="auto", keep_constant=False):
     from gaitlab.motion import loaders
     from gaitlab.motion.resample import resample
+    options = dict(pelvis_compensation=pelvis_compensation, knee_sign=knee_sign, keep_constant=keep_constant)
     if trial_path is None:
-        trial = loaders.default_trial(pelvis_compensation=pelvis_compensation)
+        trial = loaders.default_trial(**options)
     else:
-        trial = loaders.load_trial(Path(trial_path), allow_missing=allow_missing)
+        trial = loaders.load_trial(Path(trial_path), allow_missing=allow_missing, **options)
     if trial.cyclic:
         if duration_s is None:
             replay = resample(trial, dt_s, n_cycles=strides or 10, lowpass_hz=lowpass_hz)
@@ -303,7 +305,8 @@ def _clip_to_limits(q: np.ndarray, time_s: np.ndarray | None = None, source: str
 
 
 def _replay(experiment: str, lock: tuple[str, ...], *, trial_path=None, strides=None, duration_s=None,
-            allow_missing=False, lowpass_hz=None, pelvis_compensation=True, preset_name="wilson",
+            allow_missing=False, lowpass_hz=None, pelvis_compensation=None, knee_sign="auto",
+            keep_constant=False, preset_name="wilson",
             out=None, runs_root=RUNS_ROOT, params: SimParams | None = None, run_dir: RunDir | None = None,
             settle_s: float = 1.0, retarget: str | None = None, height_m: float = 1.75,
             mass_kg: float = 75.0) -> RunResult:
@@ -315,7 +318,8 @@ def _replay(experiment: str, lock: tuple[str, ...], *, trial_path=None, strides=
         raise InputError("--retarget stance does not combine with locked joints yet (locking after the "
                          "retarget undoes its planted feet): use it with experiment 2")
     trial, replay = _load_replay_trial(trial_path, strides, duration_s, allow_missing, lowpass_hz,
-                                       pelvis_compensation, params.dt_s)
+                                       pelvis_compensation, params.dt_s, knee_sign=knee_sign,
+                                       keep_constant=keep_constant)
     if retarget == "stance":
         from gaitlab.motion.retarget import stance_retarget
         replay = stance_retarget(replay, spec)
@@ -330,14 +334,26 @@ def _replay(experiment: str, lock: tuple[str, ...], *, trial_path=None, strides=
                          clearance_m=0.01)
     config = {"trial": {"source": trial.source, "path": str(trial_path) if trial_path else None,
                         "strides": strides, "duration_s": duration_s, "allow_missing": allow_missing,
-                        "lowpass_hz": lowpass_hz, "pelvis_compensation": pelvis_compensation,
+                        "lowpass_hz": lowpass_hz, "keep_constant": keep_constant,
+                        # the option as given and what the loader applied (from the trial's meta)
+                        "pelvis_compensation": {
+                            "option": "auto" if pelvis_compensation is None else pelvis_compensation,
+                            "applied": trial.meta.get("pelvis_compensation"),
+                            "source": trial.meta.get("pelvis_compensation_source"),
+                            "note": trial.meta.get("pelvis_compensation_note")},
+                        "knee_sign": {"option": "auto" if knee_sign is None else knee_sign,
+                                      "applied": trial.meta.get("knee_angle_sign"),
+                                      "source": trial.meta.get("knee_angle_sign_source"),
+                                      "note": trial.meta.get("knee_angle_sign_note")},
                         "retarget": retarget, "meta": _json_meta(trial.meta)},
               "locked_joints": locked, "sim": params.to_dict(), "urdf": str(urdf)}
 
     def replay_metrics(log: SimLog, signals) -> dict:
         return {"trial": {"source": trial.source, "duration_s": replay.duration_s, "cyclic": trial.cyclic,
                           "pelvis_compensation": trial.meta.get("pelvis_compensation"),
+                          "knee_angle_sign": trial.meta.get("knee_angle_sign"),
                           "filled_with_zeros": trial.meta.get("filled_with_zeros", []),
+                          "constant_columns_zeroed": trial.meta.get("constant_columns_zeroed", {}),
                           "warnings": trial.meta.get("warnings", []),
                           "fraction_clipped_to_joint_limits": clipped,
                           "retarget": _json_meta(replay.meta.get("stance_retarget") or {}) or None},
@@ -375,8 +391,9 @@ def experiment_3(lock: tuple[str, ...] = DEFAULT_LOCK, *, out=None, runs_root=RU
     if not lock or any(j not in LEG_JOINTS for j in lock):
         raise InputError(f"lock {lock!r}: give joints from {', '.join(LEG_JOINTS)}")
     trial_keys = ("trial_path", "strides", "duration_s", "allow_missing", "lowpass_hz", "pelvis_compensation")
-    _load_replay_trial(*(kwargs.get(k, d) for k, d in zip(trial_keys, (None, None, None, False, None, True))),
-                       (kwargs.get("params") or SimParams()).dt_s)  # bad input fails before any run dir exists
+    _load_replay_trial(*(kwargs.get(k, d) for k, d in zip(trial_keys, (None, None, None, False, None, None))),
+                       (kwargs.get("params") or SimParams()).dt_s, knee_sign=kwargs.get("knee_sign", "auto"),
+                       keep_constant=kwargs.get("keep_constant", False))  # bad input fails before any run dir exists
     run = RunDir.create(runs_root, "experiment-3", out)
     try:
         baseline = _replay("experiment-2", (), out=run.root / "baseline-experiment-2", **kwargs)

@@ -88,12 +88,14 @@ def test_replay_options_reach_the_experiment(monkeypatch, tmp_path, capsys):
         return stub_run(tmp_path, "ok")()
     monkeypatch.setattr(experiments, "experiment_3", lambda lock, **kw: (seen.update(lock=lock), capture(**kw))[1])
     code, _, _ = run_cli(["experiment", "3", "--duration", "2.5", "--lowpass", "8", "--allow-missing",
-                          "--no-pelvis-compensation", "--lock", "hip_yaw , ankle_roll", "--preset",
+                          "--pelvis-compensation", "off", "--knee-sign", "flexion-negative", "--keep-constant",
+                          "--lock", "hip_yaw , ankle_roll", "--preset",
                           "wilson-appendix", "--out", tmp_path / "x"], capsys)
     assert code == 0
     assert seen["lock"] == ("hip_yaw", "ankle_roll")
     assert seen["duration_s"] == 2.5 and seen["strides"] is None and seen["lowpass_hz"] == 8.0
     assert seen["allow_missing"] is True and seen["pelvis_compensation"] is False
+    assert seen["knee_sign"] == "flexion-negative" and seen["keep_constant"] is True
     assert seen["preset_name"] == "wilson-appendix" and seen["out"] == tmp_path / "x"
 
 
