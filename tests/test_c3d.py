@@ -35,10 +35,11 @@ def pig_angles_deg() -> dict[str, np.ndarray]:
     return angles
 
 
-def write_c3d(path, angles: dict[str, np.ndarray], extra_markers: int = 1) -> None:
+def write_c3d(path, angles: dict[str, np.ndarray], extra_markers: int = 1, first_frame: int = 0) -> None:
     import ezc3d
 
     c3d = ezc3d.c3d()
+    c3d["header"]["points"]["first_frame"] = first_frame  # 0-based in ezc3d
     labels = [f"Subject:{label}" for label in angles] + [f"M{i}" for i in range(extra_markers)]
     points = np.ones((4, len(labels), N))
     for i, block in enumerate(angles.values()):
@@ -75,6 +76,35 @@ def test_plug_in_gait_angles_map_to_our_joints(tmp_path):
         assert (pig.inv() * ours).magnitude().max() < FLOAT32_RAD
         # and the numbers stay close to the file's (small out-of-plane angles)
         assert np.abs(trial.column(f"{side}_hip_pitch") - flexion).max() < np.radians(1.0)
+
+
+@needs_ezc3d
+def test_time_offset_is_the_first_frame_and_time_starts_at_zero(tmp_path):
+    path = tmp_path / "cropped.c3d"
+    write_c3d(path, pig_angles_deg(), first_frame=250)  # a trial cropped at 2.5 s of the capture
+    trial = load_c3d(path)
+    assert trial.meta["time_offset_s"] == pytest.approx(2.5, abs=1e-12)
+    assert trial.time_s[0] == 0.0 and trial.duration_s == pytest.approx((N - 1) / RATE_HZ)
+    assert load_c3d(tmp_path / "cropped.c3d").meta["knee_angle_sign_source"] == "format"
+    write_c3d(path, pig_angles_deg())
+    assert load_c3d(path).meta["time_offset_s"] == 0.0
+
+
+@needs_ezc3d
+def test_constant_component_is_zeroed_and_pelvis_compensation_refused(tmp_path):
+    angles = pig_angles_deg()
+    angles["RAnkleAngles"][1] = 6.0  # inversion locked at 6 deg
+    path = tmp_path / "locked.c3d"
+    write_c3d(path, angles)
+    with pytest.warns(UserWarning, match=r"locked\.c3d: column 'RAnkleAngles_y' is constant at 6 deg"):
+        trial = load_c3d(path)
+    assert np.all(trial.column("r_ankle_roll") == 0.0)
+    assert trial.meta["constant_columns_zeroed"] == {"RAnkleAngles_y": pytest.approx(6.0, abs=1e-5)}
+    kept = load_c3d(path, keep_constant=True)
+    assert np.degrees(kept.column("r_ankle_roll")) == pytest.approx(np.full(N, 6.0), abs=1e-5)
+    assert trial.meta["pelvis_compensation"] is False
+    with pytest.raises(InputError, match=r"locked\.c3d: pelvis compensation.*PelvisAngles.*auto\|off"):
+        load_c3d(path, pelvis_compensation=True)
 
 
 @needs_ezc3d

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import warnings
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -141,3 +142,105 @@ def test_clean_file_gives_no_warnings(tmp_path):
         warnings.simplefilter("error")
         trial = load_trial(write(tmp_path, table(), "ok.csv"))
     assert trial.meta["warnings"] == [] and trial.meta["filled_with_zeros"] == []
+
+
+# ----------------------------------------------------------------------------------------------
+# Trial options of load_trial / default_trial, and what meta records
+# ----------------------------------------------------------------------------------------------
+
+DEV_COORDINATES = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "walk_subject11" / "coordinates.sto"
+
+
+def test_small_angle_degrees_files_load(tmp_path):
+    """A nearly static trial whose every angle stays under 3.2 deg is degrees, not radians."""
+    frame = table()
+    frame[[c for c in frame.columns if c != "time"]] *= 0.05  # 25 deg swings -> 1.25 deg, knee 0.5..3.0 deg
+    assert frame.drop(columns="time").abs().to_numpy().max() < 3.2
+    csv = load_trial(write(tmp_path, frame, "static.csv"))
+    mot = load_trial(write_mot(tmp_path, frame, "static.mot"))
+    assert np.degrees(csv.column("l_knee")) == pytest.approx(frame["l_knee_deg"].to_numpy(), abs=1e-9)
+    assert np.degrees(np.abs(mot.column("r_ankle_pitch"))).max() == pytest.approx(
+        frame["r_ankle_pitch_deg"].abs().max(), abs=1e-9)
+
+
+def test_dev_walk_in_radians_labelled_degrees_is_refused(tmp_path):
+    if not DEV_COORDINATES.is_file():
+        pytest.skip(f"development data not found at {DEV_COORDINATES}")
+    lines = DEV_COORDINATES.read_text().splitlines()
+    end = lines.index("endheader")
+    frame = pd.read_csv(DEV_COORDINATES, sep="\t", skiprows=end + 1)
+    angles = [c for c in frame.columns if c != "time" and not c.endswith(("_tx/value", "_ty/value", "_tz/value"))]
+    frame[angles] = np.radians(frame[angles])
+    path = tmp_path / "walk_rad.sto"
+    with open(path, "w") as f:
+        f.write("\n".join(lines[:end + 1]) + "\n")  # still says inDegrees=yes
+        frame.to_csv(f, sep="\t", index=False)
+    with pytest.raises(InputError, match=r"walk_rad\.sto: angles declared in degrees.*'knee_angle_[lr]' moves 1\.2"
+                                         r".*look like radians; declare rad"):
+        load_trial(path)
+
+
+def test_mostly_unmatched_columns_are_refused_even_with_allow_missing(tmp_path):
+    # another lab's names for the hips and knees: only the ankles match
+    frame = table().rename(columns={f"{s}_{j}_deg": f"{s.upper()}{j.title().replace('_', '')}" for s in "lr"
+                                    for j in ("hip_yaw", "hip_roll", "hip_pitch", "knee")})
+    path = write(tmp_path, frame, "unmatched.csv")
+    with pytest.raises(InputError, match=r"unmatched\.csv: 8 of 12 joint columns are missing.*at most half"):
+        load_trial(path, allow_missing=True)
+
+
+def test_every_loader_records_the_time_offset(tmp_path):
+    frame = table()
+    frame["time"] += 2.5
+    assert load_trial(write(tmp_path, frame, "late.csv")).meta["time_offset_s"] == pytest.approx(2.5, abs=1e-12)
+    mot = load_trial(write_mot(tmp_path, frame, "late.mot"))
+    assert mot.meta["time_offset_s"] == pytest.approx(2.5, abs=1e-12) and mot.time_s[0] == 0.0
+    assert default_trial().meta["time_offset_s"] == 0.0
+
+
+def test_pelvis_compensation_option_per_source(tmp_path):
+    csv = write(tmp_path, table(), "ok.csv")
+    for option in (None, False, "auto", "off"):
+        trial = load_trial(csv, pelvis_compensation=option)
+        assert trial.meta["pelvis_compensation"] is False and trial.meta["pelvis_compensation_source"] == "format"
+    with pytest.raises(InputError, match=r"ok\.csv: pelvis compensation needs the pelvis orientation.*auto\|off"):
+        load_trial(csv, pelvis_compensation=True)
+    with pytest.raises(InputError, match=r"pelvis_compensation 'yes': choose auto, on or off"):
+        load_trial(csv, pelvis_compensation="yes")
+    clip = default_trial()
+    assert clip.meta["pelvis_compensation"] is True and clip.meta["pelvis_compensation_source"] == "auto"
+    assert default_trial(pelvis_compensation="on").meta["pelvis_compensation_source"] == "option"
+    raw = default_trial(pelvis_compensation=False)
+    assert raw.meta["pelvis_compensation"] is False
+    assert np.abs(raw.column("l_hip_pitch") - clip.column("l_hip_pitch")).max() > np.radians(3.0)
+
+
+def test_knee_sign_option_is_for_opensim_files_only(tmp_path):
+    mot = write_mot(tmp_path, table(), "ok.mot")  # knee_angle = our knee (positive in flexion)
+    auto = load_trial(mot)
+    assert auto.meta["knee_angle_sign"] == 1 and auto.meta["knee_angle_sign_source"] == "auto"
+    forced = load_trial(mot, knee_sign="flexion-negative")
+    assert forced.meta["knee_angle_sign"] == -1 and forced.meta["knee_angle_sign_source"] == "option"
+    assert np.allclose(forced.column("r_knee"), -auto.column("r_knee"), atol=1e-12)
+    assert load_trial(mot, knee_sign="flexion-positive").meta["knee_angle_sign_source"] == "option"
+    with pytest.raises(InputError, match=r"knee_sign 'negative': choose auto, flexion-positive, flexion-negative"):
+        load_trial(mot, knee_sign="negative")
+    csv = write(tmp_path, table(), "ok.csv")
+    assert load_trial(csv, knee_sign="auto").meta["knee_angle_sign_source"] == "format"
+    with pytest.raises(InputError, match=r"ok\.csv: --knee-sign flexion-negative.*OpenSim files only"):
+        load_trial(csv, knee_sign="flexion-negative")
+    with pytest.raises(InputError, match=r"deepmimic:humanoid3d_walk: --knee-sign flexion-positive.*OpenSim"):
+        default_trial(knee_sign="flexion-positive")
+    assert default_trial().meta["knee_angle_sign"] == -1
+
+
+def test_keep_constant_reaches_every_loader(tmp_path):
+    frame = table()
+    frame["r_ankle_roll_deg"] = 4.0
+    path = write(tmp_path, frame, "locked.csv")
+    with pytest.warns(UserWarning, match=r"locked\.csv: column 'r_ankle_roll_deg' is constant at 4 deg"):
+        zeroed = load_trial(path)
+    assert np.all(zeroed.column("r_ankle_roll") == 0.0)
+    assert zeroed.meta["constant_columns_zeroed"] == {"r_ankle_roll_deg": 4.0}
+    kept = load_trial(path, keep_constant=True)
+    assert np.degrees(kept.column("r_ankle_roll")) == pytest.approx(np.full(len(frame), 4.0), abs=1e-9)

@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
+import pandas as pd
 import pytest
 from scipy.spatial.transform import Rotation
 
@@ -128,3 +131,219 @@ def test_missing_header_unit_and_columns_are_refused(tmp_path):
     assert np.abs(trial.column("l_ankle_roll")).max() == 0.0
     with pytest.raises(InputError, match="pelvis_tilt"):
         load_opensim(path, pelvis_compensation=True)
+
+
+# ----------------------------------------------------------------------------------------------
+# OpenSim 4 / Moco files: path-named columns, stale header counts, locked coordinates, knee sign
+# ----------------------------------------------------------------------------------------------
+
+DEV_DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "walk_subject11"
+
+
+def dev_file() -> Path:
+    path = DEV_DATA / "coordinates.sto"
+    if not path.is_file():
+        pytest.skip(f"development data not found at {path}")
+    return path
+
+
+def test_dev_walk_with_path_named_columns_loads():
+    path = dev_file()
+    file_table = pd.read_csv(path, sep="\t", skiprows=6)
+    with pytest.warns(UserWarning, match="subtalar_angle"):
+        trial = load_opensim(path)
+    assert trial.angles_rad.shape == (len(file_table), 12) and len(file_table) == 1350
+    assert trial.time_s[0] == 0.0 and trial.time_s[-1] == pytest.approx(1.349, abs=1e-9)
+    assert trial.meta["time_offset_s"] == pytest.approx(0.45, abs=1e-12)
+    assert trial.meta["source_columns"]["hip_flexion_r"] == "/jointset/hip_r/hip_flexion_r/value"
+    assert trial.meta["source_columns"]["subtalar_angle_l"] == "subtalar_angle_l"  # plain column in the same file
+    # Rajagopal knee: positive in flexion, read from the data
+    assert trial.meta["knee_angle_sign"] == 1 and trial.meta["knee_angle_sign_source"] == "auto"
+    knee = np.radians(file_table["/jointset/walker_knee_r/knee_angle_r/value"].to_numpy())
+    assert np.abs(trial.column("r_knee") - knee).max() < 1e-12 and np.degrees(trial.column("r_knee").max()) > 70
+    ankle = np.radians(file_table["/jointset/ankle_l/ankle_angle_l/value"].to_numpy())
+    assert np.abs(trial.column("l_ankle_pitch") - ankle).max() < 1e-12
+    # the locked subtalar joints (constant 0) are zeroed with a warning each
+    assert trial.meta["constant_columns_zeroed"] == {"subtalar_angle_l": 0.0, "subtalar_angle_r": 0.0}
+    assert sum("subtalar_angle" in w and "constant" in w for w in trial.meta["warnings"]) == 2
+    assert np.all(trial.column("l_ankle_roll") == 0.0) and trial.meta["filled_with_zeros"] == []
+    # pelvis orientation present: compensation on by default
+    assert trial.meta["pelvis_compensation"] is True and trial.meta["pelvis_compensation_source"] == "auto"
+
+
+def test_dev_walk_pelvis_compensation_adds_the_pelvis_tilt_to_hip_flexion():
+    path = dev_file()
+    with pytest.warns(UserWarning):
+        on, off = load_opensim(path), load_opensim(path, pelvis_compensation=False)
+    tilt = np.radians(pd.read_csv(path, sep="\t", skiprows=6)["/jointset/ground_pelvis/pelvis_tilt/value"].to_numpy())
+    assert off.meta["pelvis_compensation"] is False
+    for side in "lr":  # tilt -1.9..2.4 deg, list up to 5.5 deg: world flexion = hip flexion + tilt, within 1 deg
+        shift = on.column(f"{side}_hip_pitch") - off.column(f"{side}_hip_pitch")
+        assert np.abs(shift - tilt).max() < np.radians(1.0), side
+    assert np.array_equal(on.column("r_knee"), off.column("r_knee"))
+
+
+def moco_columns(angles_rad: np.ndarray, knee_sign: float = 1.0) -> dict[str, np.ndarray]:
+    """Rajagopal-style Moco states: /jointset paths for values and speeds, muscle states, plain subtalar."""
+    plain = gait2392_columns(angles_rad, knee_sign=knee_sign)
+    joint_of = {"hip_flexion": "hip", "hip_adduction": "hip", "hip_rotation": "hip", "knee_angle": "walker_knee",
+                "ankle_angle": "ankle"}
+    columns = {}
+    for name, values in plain.items():
+        base, side = name.rsplit("_", 1)
+        if base in joint_of:
+            path = f"/jointset/{joint_of[base]}_{side}/{name}"
+            columns[f"{path}/value"] = values
+            columns[f"{path}/speed"] = np.gradient(values) * 1e3  # deg/s: would break the angles if read
+        elif base == "subtalar_angle":
+            columns[name] = values
+    columns["/forceset/soleus_r/activation"] = np.full(len(angles_rad), 0.3)
+    columns["pro_sup_r/value"] = np.full(len(angles_rad), 54.0)
+    return columns
+
+
+def test_moco_mot_with_stale_nrows_header_loads_with_a_warning(tmp_path):
+    n = 131  # time 0-1.30 s at 100 Hz; the header claims 230 rows
+    angles = known_angles_rad(n)
+    path = tmp_path / "moco_solution.mot"
+    write_mot(path, moco_columns(angles))
+    text = path.read_text().replace(f"nRows={n}", "nRows=230")
+    path.write_text(text)
+    with pytest.warns(UserWarning, match=r"moco_solution\.mot: header says nRows=230 but the complete table has 131"):
+        trial = load_opensim(path)
+    assert trial.duration_s == pytest.approx(1.30, abs=1e-9) and len(trial.time_s) == n
+    assert np.abs(trial.angles_rad - angles).max() < 1e-9  # /value read, /speed and /forceset ignored
+    stale = [w for w in trial.meta["warnings"] if "nRows=230" in w]
+    assert len(stale) == 1 and "time 0.000-1.300 s" in stale[0] and "stale" in stale[0]
+    assert trial.meta["knee_angle_sign"] == 1
+
+
+def test_header_ncolumns_mismatch_is_a_warning_too(tmp_path):
+    angles = known_angles_rad()
+    path = tmp_path / "cols.mot"
+    columns = gait2392_columns(angles)
+    write_mot(path, columns)
+    path.write_text(path.read_text().replace(f"nColumns={len(columns) + 1}", "nColumns=99"))
+    with pytest.warns(UserWarning, match=r"nColumns=99 but the complete table has 15"):
+        trial = load_opensim(path)
+    assert np.abs(trial.angles_rad - angles).max() < 1e-9
+
+
+def test_a_coordinate_under_both_names_is_refused(tmp_path):
+    columns = gait2392_columns(known_angles_rad())
+    columns["/jointset/hip_r/hip_flexion_r/value"] = columns["hip_flexion_r"] + 1.0
+    path = tmp_path / "both.mot"
+    write_mot(path, columns)
+    with pytest.raises(InputError, match=r"both\.mot: columns 'hip_flexion_r' and "
+                                         r"'/jointset/hip_r/hip_flexion_r/value' both hold coordinate "
+                                         r"'hip_flexion_r': keep one"):
+        load_opensim(path)
+    # a duplicate of a coordinate we do not use is harmless
+    columns = gait2392_columns(known_angles_rad())
+    columns["lumbar_extension/value"] = columns["lumbar_extension"]
+    write_mot(path, columns)
+    assert load_opensim(path).angles_rad.shape == (120, 12)
+
+
+def test_value_suffixed_plain_names_are_coordinates(tmp_path):
+    angles = known_angles_rad()
+    columns = {f"{name}/value": v for name, v in gait2392_columns(angles).items()}
+    path = tmp_path / "suffixed.sto"
+    write_mot(path, columns)
+    trial = load_opensim(path)
+    assert np.abs(trial.angles_rad - angles).max() < 1e-9
+    assert trial.meta["source_columns"]["knee_angle_l"] == "knee_angle_l/value"
+
+
+def test_gait2392_locked_subtalar_at_15_deg_is_zeroed_unless_kept(tmp_path):
+    angles = known_angles_rad()
+    columns = gait2392_columns(angles)  # knee negative in flexion
+    for side in "lr":
+        columns[f"subtalar_angle_{side}"] = np.full(len(angles), 15.0)
+    path = tmp_path / "gait2392.mot"
+    write_mot(path, columns)
+    with pytest.warns(UserWarning, match=r"gait2392\.mot: column 'subtalar_angle_[lr]' is constant at 15 deg"):
+        trial = load_opensim(path)
+    assert np.all(trial.column("l_ankle_roll") == 0.0) and np.all(trial.column("r_ankle_roll") == 0.0)
+    assert trial.meta["constant_columns_zeroed"] == {"subtalar_angle_l": 15.0, "subtalar_angle_r": 15.0}
+    assert len([w for w in trial.meta["warnings"] if "constant at 15 deg" in w]) == 2
+    assert trial.meta["knee_angle_sign"] == -1
+    others = [i for i, j in enumerate(ACTUATED_JOINTS) if not j.endswith("ankle_roll")]
+    assert np.abs(trial.angles_rad[:, others] - angles[:, others]).max() < 1e-9
+
+    kept = load_opensim(path, keep_constant=True)
+    assert np.degrees(kept.column("l_ankle_roll")) == pytest.approx(np.full(len(angles), 15.0), abs=1e-9)
+    assert kept.meta["constant_columns_kept"] == {"subtalar_angle_l": 15.0, "subtalar_angle_r": 15.0}
+    assert kept.meta["constant_columns_zeroed"] == {}
+
+
+@pytest.mark.parametrize("flexion_sign", [1.0, -1.0])
+def test_knee_sign_of_a_mostly_static_trial_with_slight_hyperextension(tmp_path, flexion_sign):
+    """85 % standing in 1.5 deg hyperextension, one knee bend to 25 deg: the median says hyperextension,
+    the largest samples say flexion."""
+    n = 200
+    t = np.arange(n) / RATE_HZ
+    knee_deg = -1.5 + 0.2 * np.sin(2 * np.pi * t)  # our convention: flexion +
+    bend = (t >= 1.2) & (t < 1.5)
+    knee_deg[bend] = 25.0 * np.sin(np.pi * (t[bend] - 1.2) / 0.3)
+    angles = np.radians(np.column_stack([2.0 + np.sin(2 * np.pi * t + k) for k in range(12)]))
+    angles[:, [3, 9]] = np.radians(knee_deg)[:, None]
+    assert np.median(flexion_sign * knee_deg) * flexion_sign < 0  # the old median guess would be wrong
+    path = tmp_path / "static.mot"
+    write_mot(path, gait2392_columns(angles, knee_sign=flexion_sign))
+    trial = load_opensim(path)
+    assert trial.meta["knee_angle_sign"] == int(flexion_sign) and trial.meta["knee_angle_sign_source"] == "auto"
+    assert np.abs(trial.column("l_knee") - np.radians(knee_deg)).max() < 1e-9
+    # the option overrides the guess
+    forced = load_opensim(path, knee_flexion_sign=-int(flexion_sign))
+    assert forced.meta["knee_angle_sign"] == -int(flexion_sign) and forced.meta["knee_angle_sign_source"] == "option"
+    assert np.abs(forced.column("l_knee") + np.radians(knee_deg)).max() < 1e-9
+
+
+def test_pelvis_compensation_auto_is_off_without_pelvis_columns_and_on_refused(tmp_path):
+    angles = known_angles_rad()
+    path = tmp_path / "nopelvis.mot"
+    write_mot(path, gait2392_columns(angles))  # pelvis_tx only, no orientation
+    trial = load_opensim(path)
+    assert trial.meta["pelvis_compensation"] is False and trial.meta["pelvis_compensation_source"] == "auto"
+    assert np.abs(trial.angles_rad - angles).max() < 1e-9
+    with pytest.raises(InputError, match=r"nopelvis\.mot: pelvis compensation needs.*pelvis_tilt, pelvis_list, "
+                                         r"pelvis_rotation are missing"):
+        load_opensim(path, pelvis_compensation=True)
+    # only some of the pelvis columns: off, with a warning naming the missing ones
+    columns = gait2392_columns(angles)
+    columns["pelvis_tilt"] = 5.0 + np.sin(np.arange(len(angles)))
+    write_mot(path, columns)
+    with pytest.warns(UserWarning, match=r"pelvis compensation is off: the file has pelvis_tilt but no "
+                                         r"pelvis_list, pelvis_rotation"):
+        partial = load_opensim(path)
+    assert partial.meta["pelvis_compensation"] is False
+
+
+def test_ragged_and_truncated_tables_are_refused(tmp_path):
+    path = tmp_path / "ragged.mot"
+    write_mot(path, gait2392_columns(known_angles_rad()))
+    lines = path.read_text().splitlines()
+    lines[40] = "\t".join(lines[40].split("\t")[:-3])  # a row three cells short
+    path.write_text("\n".join(lines) + "\n")
+    with pytest.raises(InputError, match=r"ragged\.mot: table row 33 \(line 41\) has 12 cells but the column "
+                                         r"header names 15: the file is truncated"):
+        load_opensim(path)
+    write_mot(path, gait2392_columns(known_angles_rad()))
+    lines = path.read_text().splitlines()
+    path.write_text("\n".join(lines[:-1]) + "\n" + lines[-1][:30])  # the last line cut mid-row
+    with pytest.raises(InputError, match=r"ragged\.mot: table row 119 .*truncated"):
+        load_opensim(path)
+
+
+def test_trailing_tabs_are_tolerated(tmp_path):
+    """Some writers end every line with a tab; the table must not shift by one column."""
+    angles = known_angles_rad()
+    path = tmp_path / "tabs.mot"
+    write_mot(path, gait2392_columns(angles))
+    header, body = path.read_text().split("endheader\n")
+    lines = body.splitlines()
+    for with_header_tab in (False, True):
+        rows = [lines[0] + ("\t" if with_header_tab else "")] + [line + "\t" for line in lines[1:]]
+        path.write_text(header + "endheader\n" + "\n".join(rows) + "\n")
+        assert np.abs(load_opensim(path).angles_rad - angles).max() < 1e-9

@@ -1,0 +1,112 @@
+"""The one shared validation of loaded tables (trial.validated_columns): constant columns,
+--allow-missing limits, the declared-unit sanity rules."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from gaitlab.errors import InputError
+from gaitlab.motion.trial import CONSTANT_PTP, RADIANS_PEAK_MAX, RADIANS_RANGE_MIN, validated_columns
+
+RATE_HZ = 100.0
+N = 120
+COLUMNS = [f"j{i}" for i in range(12)]
+
+
+def frame(values: dict[str, np.ndarray] | None = None, base_deg: float = 20.0, amplitude_deg: float = 15.0):
+    """time + 12 joint columns swinging ``base ± amplitude`` (file unit), phase-shifted; ``values`` override."""
+    t = np.arange(N) / RATE_HZ
+    cols = {"time": t}
+    for i, c in enumerate(COLUMNS):
+        cols[c] = base_deg + amplitude_deg * np.sin(2 * np.pi * t / 1.2 + 0.5 * i)
+    cols.update(values or {})
+    return pd.DataFrame(cols)
+
+
+def validate(table, unit="deg", **kwargs):
+    return validated_columns("t.csv", table, time_column="time", columns=COLUMNS, unit=unit, **kwargs)
+
+
+def test_constant_column_is_zeroed_with_a_warning_naming_it_and_its_value():
+    table = frame({"j5": np.full(N, 15.0)})
+    with pytest.warns(UserWarning, match=r"t\.csv: column 'j5' is constant at 15 deg.*taken as 0.*--keep-constant"):
+        _, values, meta = validate(table)
+    assert np.all(values["j5"] == 0.0)
+    assert meta["constant_columns_zeroed"] == {"j5": 15.0} and meta["constant_columns_kept"] == {}
+    assert len(meta["warnings"]) == 1 and "'j5'" in meta["warnings"][0]
+    assert np.array_equal(values["j4"], table["j4"].to_numpy())  # moving columns untouched
+
+
+def test_keep_constant_keeps_the_value_and_records_it():
+    _, values, meta = validate(frame({"j5": np.full(N, 15.0)}), keep_constant=True)
+    assert np.all(values["j5"] == 15.0)
+    assert meta["constant_columns_kept"] == {"j5": 15.0} and meta["constant_columns_zeroed"] == {}
+    assert meta["warnings"] == []
+
+
+def test_constant_tolerance_is_a_millionth_of_the_unit():
+    ripple = np.sin(np.arange(N))  # peak-to-peak ~2
+    below = 15.0 + 0.4 * CONSTANT_PTP * ripple   # ptp 0.8e-6 deg: still a locked coordinate
+    above = 15.0 + 5.0 * CONSTANT_PTP * ripple   # ptp 1e-5 deg: a (tiny) measured motion
+    _, values, meta = validate(frame({"j1": below, "j2": above}))
+    assert list(meta["constant_columns_zeroed"]) == ["j1"]
+    assert meta["constant_columns_zeroed"]["j1"] == pytest.approx(15.0, abs=1e-6)
+    assert np.all(values["j1"] == 0.0) and np.array_equal(values["j2"], above)
+
+
+def test_optional_and_filled_columns_are_not_zeroed():
+    table = frame({"pelvis_tilt": np.full(N, 7.0)}).drop(columns=["j11"])
+    _, values, meta = validated_columns("t.csv", table, time_column="time", columns=COLUMNS, unit="deg",
+                                        optional=["pelvis_tilt"], allow_missing=True)
+    assert np.all(values["pelvis_tilt"] == 7.0)
+    assert meta["filled_with_zeros"] == ["j11"] and meta["constant_columns_zeroed"] == {}
+
+
+def test_allow_missing_fills_at_most_half_of_the_joints():
+    six_missing = frame().drop(columns=COLUMNS[:6])
+    _, values, meta = validate(six_missing, allow_missing=True)
+    assert meta["filled_with_zeros"] == COLUMNS[:6] and np.all(values["j0"] == 0.0)
+    seven_missing = frame().drop(columns=COLUMNS[:7])
+    with pytest.raises(InputError, match=r"t\.csv: 7 of 12 joint columns are missing \(j0, j1, j2, j3, \.\.\.\)"
+                                         r".*at most half.*rename"):
+        validate(seven_missing, allow_missing=True)
+
+
+@pytest.mark.parametrize("base, amplitude", [
+    (2.0, 1.0),     # a nearly static trial: 1..3 deg, every angle under 3.2 deg
+    (0.0, 0.2),     # quiet standing around the zero pose: +-0.2 deg
+    (1.5, 1.2),     # 0.3..2.7 deg
+])
+def test_small_angle_degrees_file_is_accepted(base, amplitude):
+    table = frame(base_deg=base, amplitude_deg=amplitude)
+    assert table[COLUMNS].abs().to_numpy().max() < 3.2
+    _, values, meta = validate(table)
+    assert np.array_equal(values["j3"], table["j3"].to_numpy()) and meta["warnings"] == []
+
+
+def test_radians_walking_data_labelled_degrees_is_refused():
+    walk_rad = frame(base_deg=np.radians(30.0), amplitude_deg=np.radians(28.0))  # 0.03..1.0 rad
+    with pytest.raises(InputError, match=r"t\.csv: angles declared in degrees.*look like radians; declare rad"):
+        validate(walk_rad)
+    # the same numbers declared as radians load
+    _, values, _ = validate(walk_rad, unit="rad")
+    assert np.array_equal(values["j0"], walk_rad["j0"].to_numpy())
+
+
+def test_radians_rule_thresholds():
+    """Refused only when every |value| <= pi/2 AND some column moves >= 0.5 (the file's unit)."""
+    moving = RADIANS_RANGE_MIN / 2 + 0.01  # amplitude: range just above the threshold
+    with pytest.raises(InputError, match="look like radians"):
+        validate(frame(base_deg=0.5, amplitude_deg=moving))
+    # the same motion with one joint held past pi/2: not walking radians
+    held = frame(base_deg=0.5, amplitude_deg=moving, values={"j7": np.linspace(RADIANS_PEAK_MAX + 0.05, 1.7, N)})
+    validate(held)
+    # nothing moves 0.5: not a walk in radians either
+    validate(frame(base_deg=0.5, amplitude_deg=RADIANS_RANGE_MIN / 2 - 0.01))
+
+
+def test_degrees_labelled_radians_is_refused():
+    with pytest.raises(InputError, match=r"column 'j\d+'.*declared in radians.*2\*pi.*declare deg"):
+        validate(frame(), unit="rad")
