@@ -143,6 +143,33 @@ def _mot_extra_cell(d: Path):
     return path, []
 
 
+def _mot_short_row(d: Path):
+    path = write_mot(d / "trial.mot")
+    lines = path.read_text().splitlines()
+    lines[35] = "\t".join(lines[35].split("\t")[:-2])  # table row 28 (line 36): two cells short
+    path.write_text("\n".join(lines) + "\n")
+    return path, []
+
+
+def _mot_truncated(d: Path):
+    path = write_mot(d / "trial.mot")
+    text = path.read_text().rstrip("\n")
+    path.write_text(text[: text.rindex("\n") + 25])  # the last row cut after 25 characters
+    return path, []
+
+
+def _mot_other_model(d: Path):
+    """Hip and knee coordinates under another lab's names: only the 4 ankle columns match."""
+    path = write_mot(d / "trial.mot")
+    header, table = path.read_text().split("endheader\n")
+    names, rest = table.split("\n", 1)
+    for old, new in (("hip_flexion_", "HipFlex"), ("hip_adduction_", "HipAdd"), ("hip_rotation_", "HipRot"),
+                     ("knee_angle_", "KneeFlex")):
+        names = names.replace(old, new)
+    path.write_text(header + "endheader\n" + names + "\n" + rest)
+    return path, ["--allow-missing"]
+
+
 def _csv_extra_cell(d: Path):
     path = write_csv(d / "trial.csv", csv_frame())
     lines = path.read_text().splitlines()
@@ -194,10 +221,19 @@ TRIAL_CASES = {
     "mot-without-indegrees": (lambda d: (write_mot(d / "trial.mot", in_degrees=None), []), (),
                               r"inDegrees=yes\|no"),
     "mot-row-with-extra-cell": (_mot_extra_cell, (), r"row|line"),
-    "mot-header-nrows-mismatch": (lambda d: (write_mot(d / "trial.mot", n_rows=2 * N_ROWS), []), ("nRows",),
-                                  r"truncated|fix"),
-    "mot-header-ncolumns-mismatch": (lambda d: (write_mot(d / "trial.mot", n_columns=20), []), ("nColumns",),
-                                     r"fix|column"),
+    # (a header nRows/nColumns that disagrees with a complete table is a warning: see the run test below)
+    "mot-row-with-missing-cells": (_mot_short_row, ("row 28", "line 36"), r"truncated|re-export"),
+    "mot-truncated-last-line": (_mot_truncated, ("row 119",), r"truncated|re-export"),
+    "mot-time-going-backward": (lambda d: (write_mot(d / "trial.mot", angles_deg().assign(
+        time=lambda f: f["time"].where(f.index != 70, 0.5))), []), ("time", "decreasing"), r"sort"),
+    "mot-radians-labelled-degrees": (lambda d: (write_mot(d / "trial.mot", angles_deg().assign(
+        **{j: lambda f, j=j: np.radians(f[j]) for j in ACTUATED_JOINTS})), []), ("degrees",), r"declare rad"),
+    "allow-missing-mostly-unmatched": (_mot_other_model, ("8 of 12",), r"at most half.*rename"),
+    "pelvis-compensation-on-without-pelvis-columns": (lambda d: (write_mot(d / "trial.mot"),
+                                                                 ["--pelvis-compensation", "on"]),
+                                                      ("pelvis_tilt", "pelvis_rotation"), r"auto\|off"),
+    "knee-sign-for-a-csv": (lambda d: (write_csv(d / "trial.csv", csv_frame()), ["--knee-sign", "flexion-negative"]),
+                            ("--knee-sign", "OpenSim files only"), r"drop the option|--knee-sign auto"),
     "csv-row-with-extra-cell": (_csv_extra_cell, (), r"line|row"),
     "non-numeric-cell": (_edit(_set("l_knee_deg", 40, "twelve")), ("l_knee_deg", "row 40"), r"fix or remove"),
     "nan-gap-100ms": (_edit(_set("r_hip_pitch_deg", slice(50, 59), np.nan)), ("r_hip_pitch_deg",),
@@ -364,3 +400,25 @@ def test_the_real_command_writes_one_line_on_stderr(workdir):
     assert done.stderr.count("\n") == 1, f"stderr is not one line: {done.stderr!r}"
     assert done.stderr.startswith("gaitlab: error: ") and "l_knee_grad" in done.stderr
     assert not (workdir / "run").exists()
+
+
+def test_stale_header_and_locked_coordinate_run_and_are_recorded(workdir, capsys):
+    """A Moco-style .mot whose header says nRows=230 over a complete 120-row table, with a subtalar locked
+    at 15 deg: it runs; metrics.json and config.json say what the loader did."""
+    frame = angles_deg()
+    frame["r_ankle_roll"] = 15.0
+    path = write_mot(workdir / "moco.mot", frame, n_rows=230)
+    out = workdir / "run"
+    code, stdout, err = run_cli(["experiment", "2", "--trial", path, "--duration", "0.6", "--out", out], capsys)
+    assert code == 0, err
+    metrics = json.loads((out / "metrics.json").read_text())
+    warnings_ = metrics["trial"]["warnings"]
+    assert any("nRows=230" in w and "complete table has 120" in w for w in warnings_), warnings_
+    assert any("'subtalar_angle_r' is constant at 15 deg" in w for w in warnings_), warnings_
+    assert metrics["trial"]["constant_columns_zeroed"] == {"subtalar_angle_r": 15.0}
+    assert metrics["trial"]["knee_angle_sign"] == -1  # gait2392-style knee, read from the data
+    config = json.loads((out / "config.json").read_text())["trial"]
+    assert config["knee_sign"] == {"option": "auto", "applied": -1, "source": "auto",
+                                   "note": config["knee_sign"]["note"]} and "flexion negative" in config["knee_sign"]["note"]
+    assert config["pelvis_compensation"]["option"] == "auto" and config["pelvis_compensation"]["applied"] is False
+    assert config["keep_constant"] is False and config["meta"]["time_offset_s"] == 0.0

@@ -68,3 +68,76 @@ def test_locking_the_frontal_and_transverse_joints_steadies_the_cog(runs):
 def test_unknown_locked_joint_is_refused():
     with pytest.raises(InputError, match="unknown joint 'knee_roll'"):
         experiments.parse_lock("hip_roll,knee_roll")
+
+
+# ----------------------------------------------------------------------------------------------
+# config.json / metrics.json record what the loader applied (pelvis compensation, knee sign),
+# one short replay per source type
+# ----------------------------------------------------------------------------------------------
+
+def _write_gait2392_mot(path, pelvis: bool) -> None:
+    """1.2 s at 100 Hz, gait2392 names, knee negative in flexion; pelvis orientation columns if asked."""
+    import pandas as pd
+    t = np.arange(120) / 100.0
+    s = np.sin(2 * np.pi * t / 1.2)
+    columns = {"time": t}
+    if pelvis:
+        columns.update({"pelvis_tilt": 5.0 + 2.0 * s, "pelvis_list": 3.0 * s, "pelvis_rotation": 4.0 * s})
+    for side, sign in (("l", 1.0), ("r", -1.0)):
+        columns.update({f"hip_flexion_{side}": 10 + 20 * sign * s, f"hip_adduction_{side}": 3 * sign * s,
+                        f"hip_rotation_{side}": 3 * sign * s, f"knee_angle_{side}": -(30 + 25 * sign * s),
+                        f"ankle_angle_{side}": 10 * sign * s, f"subtalar_angle_{side}": 3 * sign * s})
+    with open(path, "w") as f:
+        f.write(f"Coordinates\nversion=1\nnRows=120\nnColumns={len(columns)}\ninDegrees=yes\nendheader\n")
+        pd.DataFrame(columns).to_csv(f, sep="\t", index=False)
+
+
+def _write_csv(path) -> None:
+    from gaitlab.motion.csvtrial import write_csv
+    from gaitlab.motion.opensim import load_opensim
+    mot = path.with_suffix(".mot")
+    _write_gait2392_mot(mot, pelvis=False)
+    write_csv(load_opensim(mot), path)
+
+
+@pytest.mark.parametrize("source, option, applied, pelvis_source, knee", [
+    ("opensim-with-pelvis", None, True, "auto", (-1, "auto")),
+    ("opensim-with-pelvis", False, False, "option", (-1, "auto")),
+    ("opensim-without-pelvis", None, False, "auto", (-1, "auto")),
+    ("csv", None, False, "format", (1, "format")),
+    ("deepmimic-clip", None, True, "auto", (-1, "format")),
+    ("deepmimic-clip", False, False, "option", (-1, "format")),
+])
+def test_config_records_the_pelvis_and_knee_choices_applied(tmp_path, source, option, applied, pelvis_source, knee):
+    trial_path = None
+    if source.startswith("opensim"):
+        trial_path = tmp_path / "trial.mot"
+        _write_gait2392_mot(trial_path, pelvis=source == "opensim-with-pelvis")
+    elif source == "csv":
+        trial_path = tmp_path / "trial.csv"
+        _write_csv(trial_path)
+    result = experiments.experiment_2(trial_path=trial_path, duration_s=0.5, pelvis_compensation=option,
+                                      out=tmp_path / "run")
+    config = json.loads((result.run_dir / "config.json").read_text())["trial"]
+    metrics = json.loads((result.run_dir / "metrics.json").read_text())["trial"]
+    assert config["pelvis_compensation"]["option"] == ("auto" if option is None else option)
+    assert config["pelvis_compensation"]["applied"] is applied
+    assert config["pelvis_compensation"]["source"] == pelvis_source
+    assert config["knee_sign"]["option"] == "auto"
+    assert (config["knee_sign"]["applied"], config["knee_sign"]["source"]) == knee
+    assert metrics["pelvis_compensation"] is applied and metrics["knee_angle_sign"] == knee[0]
+    assert config["meta"]["pelvis_compensation"] is applied and "time_offset_s" in config["meta"]
+
+
+def test_explicit_knee_sign_is_applied_and_recorded(tmp_path):
+    trial_path = tmp_path / "trial.mot"
+    _write_gait2392_mot(trial_path, pelvis=False)
+    with pytest.raises(InputError, match=r"trial\.mot: [lr]_knee reaches -\d+ deg.*sign"):  # flexion as extension
+        experiments.experiment_2(trial_path=trial_path, duration_s=0.5, knee_sign="flexion-positive",
+                                 out=tmp_path / "run")
+    assert not (tmp_path / "run" / "metrics.json").exists()
+    result = experiments.experiment_2(trial_path=trial_path, duration_s=0.5, knee_sign="flexion-negative",
+                                      out=tmp_path / "run2")
+    config = json.loads((result.run_dir / "config.json").read_text())["trial"]
+    assert config["knee_sign"]["option"] == "flexion-negative"
+    assert (config["knee_sign"]["applied"], config["knee_sign"]["source"]) == (-1, "option")

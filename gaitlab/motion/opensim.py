@@ -156,7 +156,7 @@ def header_count_warnings(path: str | Path, header: dict[str, str], table: pd.Da
         declared = header.get(key, "").strip()
         if declared.isdigit() and int(declared) != actual:
             messages.append(f"{path}: header says {name}={declared} but the complete table has {actual} "
-                            f"({'rows' if key == 'nrows' else 'columns'}, time {time_s[0]:.3f}-{time_s[-1]:.3f} s): "
+                            f"{'rows' if key == 'nrows' else 'columns'} (time {time_s[0]:.3f}-{time_s[-1]:.3f} s): "
                             f"the header count is stale; the table is used as it is (fix {name} to silence this)")
     return messages
 
