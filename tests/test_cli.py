@@ -99,6 +99,48 @@ def test_replay_options_reach_the_experiment(monkeypatch, tmp_path, capsys):
     assert seen["preset_name"] == "wilson-appendix" and seen["out"] == tmp_path / "x"
 
 
+@pytest.mark.parametrize("argv, expected", [
+    ([], {"pelvis_compensation": None, "knee_sign": "auto", "keep_constant": False, "allow_missing": False}),
+    (["--pelvis-compensation", "on", "--knee-sign", "flexion-negative", "--keep-constant", "--allow-missing"],
+     {"pelvis_compensation": True, "knee_sign": "flexion-negative", "keep_constant": True, "allow_missing": True}),
+    (["--pelvis-compensation", "off", "--knee-sign", "flexion-positive"],
+     {"pelvis_compensation": False, "knee_sign": "flexion-positive", "keep_constant": False}),
+])
+def test_trial_options_reach_the_loader(argv, expected, monkeypatch, tmp_path, capsys):
+    """Through the real experiment 2 up to the loader, which is replaced by one that records and refuses."""
+    from gaitlab.motion import loaders
+    seen = {}
+
+    def capture(path, **kwargs):
+        seen.update(kwargs, path=path)
+        raise InputError(f"{path}: stop here")
+    monkeypatch.setattr(loaders, "load_trial", capture)
+    trial = tmp_path / "walk.mot"
+    code, _, err = run_cli(["experiment", "2", "--trial", trial, *argv, "--out", tmp_path / "run"], capsys)
+    assert code == 2 and err == f"gaitlab: error: {trial}: stop here\n"
+    assert seen["path"] == trial and {k: seen[k] for k in expected} == expected
+    assert not (tmp_path / "run").exists()
+
+
+def test_default_trial_gets_the_pelvis_option(monkeypatch, tmp_path, capsys):
+    from gaitlab.motion import loaders
+    seen = {}
+
+    def capture(**kwargs):
+        seen.update(kwargs)
+        raise InputError("deepmimic:humanoid3d_walk: stop here")
+    monkeypatch.setattr(loaders, "default_trial", capture)
+    code, _, _ = run_cli(["experiment", "3", "--pelvis-compensation", "off", "--out", tmp_path / "run"], capsys)
+    assert code == 2 and seen == {"pelvis_compensation": False, "knee_sign": "auto", "keep_constant": False}
+
+
+@pytest.mark.parametrize("argv", [["--pelvis-compensation", "yes"], ["--knee-sign", "negative"],
+                                  ["--no-pelvis-compensation"]])
+def test_bad_trial_option_values_are_usage_errors(argv, capsys):
+    code, out, err = run_cli(["experiment", "2", *argv], capsys)
+    assert code == 2 and out == "" and err.count("\n") == 1 and argv[0] in err
+
+
 def test_every_experiment_number_has_a_runner():
     for number in (1, 2, 3):
         assert callable(getattr(experiments, f"experiment_{number}", None)), f"experiments.experiment_{number}"

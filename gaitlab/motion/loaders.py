@@ -14,9 +14,10 @@ ankle_pitch        ankle quaternion -> "YXZ" (pitch)       ankle_angle (+)      
 (dorsiflexion)
 ankle_roll         ... roll; residual foot yaw dropped     subtalar_angle (+)                AnkleAngles y (+)                        <side>_ankle_roll_<deg|rad>
 (inversion)
-pelvis comp. [4]   auto = ON (the root rotation is the     auto = ON when pelvis_tilt, _list OFF (PelvisAngles not read; on is        OFF (hips already trunk-relative; on is
-                   pelvis)                                 and _rotation are all there, else refused)                                refused)
-                                                           OFF; on without them is refused
+pelvis comp. [4]_  auto: ON (the root rotation is the      auto: ON when pelvis_tilt,        OFF (PelvisAngles are not read;          OFF (hips already relative to the
+                   pelvis orientation)                     pelvis_list, pelvis_rotation are  on is refused)                           trunk; on is refused)
+                                                           all there, else OFF; on without
+                                                           them is refused
 units              quaternions, rad                        inDegrees=yes|no header           degrees                                  column suffix _deg or _rad
 time_offset_s      0 (the clip has no clock of its own)    first ``time``                    first_frame / rate                       first ``time``
 =================  ======================================  ================================  =======================================  ======================================

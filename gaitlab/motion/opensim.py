@@ -38,9 +38,10 @@ Pelvis compensation is AUTO by default (``pelvis_compensation=None``): ON when t
 has the three pelvis orientation columns, OFF otherwise (with a warning when only some
 are there). Why on: the rig holds Wilson's trunk upright and heading-aligned, so hip
 angles referenced to the world-upright frame put the thighs — and so the feet — where
-the subject's were; pelvis-relative angles replayed under an upright trunk would leave
-out the subject's pelvis tilt (the model pelvis frame, defined by ASIS/PSIS, tilts
-forward in upright walking), list and rotation, misplacing every foot contact. The
+the subject's were. Pelvis-relative angles replayed under an upright trunk would leave
+out the subject's pelvis tilt, list and rotation (in the walk_subject11 development
+trial: tilt -1.9..2.4 deg, list -2.8..5.5 deg, rotation -1.2..8.2 deg; any static
+forward tilt of a model's pelvis frame adds to all of them), misplacing the feet. The
 replayed hip angles then differ from the numbers the IK reported by that pelvis
 motion; ``pelvis_compensation=False`` (``--pelvis-compensation off``) replays the raw
 pelvis-relative angles, and ``True`` requires the pelvis columns. ``meta`` says which
