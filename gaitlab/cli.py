@@ -1,9 +1,10 @@
 """The ``gaitlab`` command.
 
 Every command that makes a run prints the run directory as the last line of standard
-output. Usage errors and bad input exit with status 2 and a one-line message on standard
-error; a run that stopped for a physical reason (fell, diverged, tracking lost) exits 1
-after writing its run directory; an interrupted run exits 130.
+output (``validate`` prints the path of the ``validation.json`` it wrote). Usage errors
+and bad input exit with status 2 and a one-line message on standard error; a run that
+stopped for a physical reason (fell, diverged, tracking lost) exits 1 after writing its
+run directory; an interrupted run exits 130.
 """
 
 from __future__ import annotations
@@ -93,6 +94,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     from gaitlab.sweep import add_sweep_parser
     add_sweep_parser(sub)
+    from gaitlab.validate import add_validate_parser
+    add_validate_parser(sub, _positive_float)
     return parser
 
 
@@ -174,6 +177,9 @@ def _dispatch(args) -> int:
     if args.command == "sweep":
         from gaitlab.sweep import main_sweep
         return main_sweep(args)
+    if args.command == "validate":
+        from gaitlab.validate import main_validate
+        return main_validate(args)
     raise AssertionError(args.command)
 
 
