@@ -26,8 +26,10 @@ Judged window
 Matching
     Plate and simulated events of the same side and kind are paired one-to-one, closest
     pairs first (greedy on the absolute time difference), only when they are at most
-    ``tolerance_s`` apart (150 ms: less than a quarter of a typical stance or swing, so a
-    pair is never two different events of a normal walk). Unpaired plate events are
+    ``tolerance_s`` apart (150 ms: events of one side and kind are a stride, about 1 s,
+    apart, so a pair can never join two different strides; and 150 ms is about a double
+    support, so a simulated event further off than that is counted as a failure, not as a
+    timing error). Unpaired plate events are
     *missed*, unpaired simulated events *extra*. ``error_ms`` is simulated minus plate
     (positive: the simulation is late).
 
