@@ -210,6 +210,9 @@ def validate_run(run_dir: str | Path, grf_path: str | Path, *, mapping: dict[str
                              f"{estimate['reason']}; pass --body-mass KG")
         plate_bw = estimate["body_weight_n"]
         n = len(estimate["spans_s"])
+        if estimate["method"] == "steps":
+            warnings.append("plate body weight from steps (no whole stride on the plates): assumes left and right "
+                            "steps alike; pass --body-mass to set it")
         plate_bw_source = (f"estimated: mean total plate vertical force over {n} whole "
                            f"{estimate['method'] if n > 1 else estimate['method'][:-1]} with every contact on a plate")
 

@@ -264,6 +264,20 @@ def test_dev_plate_body_weight_is_the_mean_over_the_one_whole_step_on_the_plates
     assert est["body_weight_n"] / 9.81 == pytest.approx(84.7, abs=2.0)  # the model without arms: 84.7 kg
 
 
+def test_a_body_weight_from_steps_is_a_warning(tmp_path, capsys, dev_plates) -> None:
+    time_s = np.arange(1350) * 1e-3
+    force = {s: np.interp(time_s + 0.45, dev_plates.time_s, dev_plates.force_n[s]) for s in "lr"}
+    run = sp.write_run(tmp_path / "run", force=force, offset_s=0.45, sim_mass_kg=84.7)
+    code, out, err = _validate(capsys, run, DEV_DATA / "grf_walk.mot")
+    assert code == 0, err
+    body = json.loads(Path(out.splitlines()[-1]).read_text())
+    assert body["body_weight_source"]["plates"].startswith(
+        "estimated: mean total plate vertical force over 1 whole step")
+    assert any("from steps" in w for w in body["warnings"]) and "from steps" in err
+    assert body["body_weight_n"]["plates"] == pytest.approx(840.6, abs=0.5)
+    assert body["event_abs_error_ms_max"] == pytest.approx(0.0, abs=0.6)  # the plates themselves, resampled
+
+
 def test_validate_a_run_against_the_dev_plates(tmp_path, capsys, dev_plates) -> None:
     """A 'replay' of 0.45-1.80 s whose feet feel the real plate forces 20 ms late."""
     p = dev_plates
@@ -276,6 +290,7 @@ def test_validate_a_run_against_the_dev_plates(tmp_path, capsys, dev_plates) -> 
     assert code == 0, err
     body = json.loads(Path(out.splitlines()[-1]).read_text())
     assert body["window_s"] == pytest.approx([0.50, 1.749])
+    assert body["warnings"] == []  # --body-mass: no estimate, no warning about steps
     assert [(e["side"], e["kind"]) for e in body["events"]] == [
         ("left", "heel_strike"), ("right", "toe_off"), ("right", "heel_strike"), ("left", "toe_off")]
     assert all(e["error_ms"] == pytest.approx(20.0, abs=0.6) for e in body["events"])
