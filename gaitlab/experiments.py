@@ -31,7 +31,7 @@ from gaitlab.output import figures
 from gaitlab.output.record import write_recording
 from gaitlab.output.rundir import RunDir
 from gaitlab.output.table import write_signals_table
-from gaitlab.sim import FaultLimits, SimParams, Simulator
+from gaitlab.sim import FaultLimits, SimParams, Simulator, TrunkFeedback
 from gaitlab.simlog import SimLog
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
@@ -69,6 +69,12 @@ class Simulation:
     clearance_m: float = 0.005
     trunk_xy_m: tuple = (0.0, 0.0)
     limits: FaultLimits | None = FaultLimits()
+    tau_ff_nm: np.ndarray | None = None
+    trunk_feedback: TrunkFeedback | None = None
+    #: Planned trunk origin at the first step (m): the body is placed there and held while its
+    #: feet settle under the planned loads, then released with the plan's velocities.
+    trunk_start_m: np.ndarray | None = None
+    trunk_velocity_start_m_s: np.ndarray | None = None
 
 
 # ------------------------------------------------------------------ plumbing
@@ -116,12 +122,20 @@ def _progress_bar(total: int, label: str):
 def _simulate(sim_def: Simulation, label: str) -> tuple[SimLog, dict, dict]:
     """Spawn, settle, then track the targets; returns (log, outcome, settle info)."""
     with sim_def.make_simulator() as sim:
-        height = sim.set_posture(sim_def.start_posture_rad, sim_def.trunk_xy_m, clearance_m=sim_def.clearance_m)
-        sim.hold(sim_def.start_posture_rad, sim_def.settle_s)
+        tau0 = None if sim_def.tau_ff_nm is None else sim_def.tau_ff_nm[0]
+        if sim_def.trunk_start_m is not None:
+            start = np.asarray(sim_def.trunk_start_m, float)
+            height = sim.set_posture(sim_def.start_posture_rad, tuple(start[:2]), trunk_height_m=float(start[2]))
+            sim.hold(sim_def.start_posture_rad, sim_def.settle_s, tau0, hold_trunk=True)
+            sim.set_velocities(sim_def.qd_target_rad_s[0], sim_def.trunk_velocity_start_m_s
+                               if sim_def.trunk_velocity_start_m_s is not None else np.zeros(3))
+        else:
+            height = sim.set_posture(sim_def.start_posture_rad, sim_def.trunk_xy_m, clearance_m=sim_def.clearance_m)
+            sim.hold(sim_def.start_posture_rad, sim_def.settle_s, tau0)
         bar, update = _progress_bar(len(sim_def.q_target_rad), label)
         try:
-            log, outcome = sim.run(sim_def.q_target_rad, sim_def.qd_target_rad_s, limits=sim_def.limits,
-                                   progress=update)
+            log, outcome = sim.run(sim_def.q_target_rad, sim_def.qd_target_rad_s, sim_def.tau_ff_nm,
+                                   trunk_feedback=sim_def.trunk_feedback, limits=sim_def.limits, progress=update)
         finally:
             bar.close()
     return log, outcome, {"spawn_trunk_height_m": height, "settle_s": sim_def.settle_s}

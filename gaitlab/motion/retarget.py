@@ -663,6 +663,46 @@ def retarget(trial: JointTrial, spec: BodySpec, body_mass_kg: float, com_fn, *,
                       flat_progress=np.column_stack([progress[s] for s in SIDES]), source_q_rad=q_src, report=report)
 
 
+def source_plan(trial: JointTrial, spec: BodySpec, *, params: RetargetParams = RetargetParams(),
+                trunk_lowpass_hz: float = 6.0) -> ReplayPlan:
+    """The thesis's replay, not retargeted: the source angles as they are, with the contacts they imply.
+
+    Stance timing and load share as in :func:`retarget`; the trunk path is where the stance
+    feet's source angles put it (chained from foothold to foothold at each touch-down,
+    weighted by the load share in double support, low-passed at ``trunk_lowpass_hz``). The
+    feet are not held: where the source angles and the ground disagree, they skate.
+    """
+    dt_s = _check_trial(trial)
+    q_src = np.asarray(trial.angles_rad, float)
+    n = len(q_src)
+    stance, walking_speed = detect_stance(spec, q_src, dt_s)
+    share = load_share(stance)
+    ankle_src, rotation_src = _source_feet(spec, q_src, False)
+    stances = {s: runs(stance[:, k]) for k, s in enumerate(SIDES)}
+    stance_id = {s: np.full(n, -1) for s in SIDES}
+    for s in SIDES:
+        for j, (a, b) in enumerate(stances[s]):
+            stance_id[s][a:b] = j
+    flat = {s: ankle_src[s] - np.array([0.0, 0.0, spec.ankle_height_m]) for s in SIDES}
+    footholds, trunk = _initial_footholds(stances, stance_id, share, flat, n, dt_s, params.gravity_m_s2)
+    trunk = _lowpass(trunk, trunk_lowpass_hz, dt_s)
+    euler = {s: Rotation.from_matrix(rotation_src[s]).as_euler("ZYX") for s in SIDES}
+    foothold = np.zeros((n, 2, 3))
+    for k, s in enumerate(SIDES):
+        for j, (a, b) in enumerate(stances[s]):
+            foothold[a:b, k] = footholds[s][j]
+    t = np.arange(n) * dt_s
+    report = {"method": "none: the source angles as they are (the thesis's replay); feet not held",
+              "walking_speed_m_s": float(walking_speed),
+              "stance_pct": {name: 100.0 * float(stance[:, k].mean()) for k, name in enumerate(("left", "right"))},
+              "double_support_pct": 100.0 * float(stance.all(axis=1).mean())}
+    return ReplayPlan(dt_s=dt_s, time_s=t, q_rad=q_src.copy(), toe_rad=np.zeros((n, 2)),
+                      trunk_position_in_world_m=trunk, stance=stance, load_share=share,
+                      heading_rad=np.column_stack([euler[s][:, 0] for s in SIDES]),
+                      pitch_rad=np.zeros((n, 2)), foothold_in_world_m=foothold,
+                      flat_progress=np.full((n, 2), 0.5), source_q_rad=q_src, report=report)
+
+
 def _report(trial, q_src, q, t, stance, stances, footholds, trunk, walking_speed, excess, params, sagittal, dt_s, spec):
     diff_deg = np.degrees(q - q_src)
     lo = np.array([joint_limits_rad(j)[0] for j in ACTUATED_JOINTS])
@@ -690,4 +730,4 @@ def _report(trial, q_src, q, t, stance, stances, footholds, trunk, walking_speed
     }
 
 
-__all__ = ["ReplayPlan", "RetargetParams", "SAGITTAL_LOCKS", "retarget"]
+__all__ = ["ReplayPlan", "RetargetParams", "SAGITTAL_LOCKS", "retarget", "source_plan"]

@@ -10,6 +10,10 @@ Columns (SI units, the unit is the name's suffix; sides ``l``/``r``):
   (closed switches summed, low-passed; dimensionless 0–3)
 - ``phase_<side>`` (categorical letters S/H/F/P), ``stride_<side>``, ``gait_cycle_<side>_pct``
 - ``rig_moment_{x,y,z}_nm`` (zero when the trunk is free)
+- ``trial_time_s`` (replays): the source file's own clock of the targets tracked at that step
+  (the file's first time, ``SimLog.meta["trial_time_offset_s"]``, plus the step index × dt)
+- experiment-specific columns passed as ``extra`` (replays: ``plan_normal_force_<side>_n``,
+  the planned vertical ground force on each foot)
 
 NaN marks undefined values (e.g. the ZMP when nothing touches the ground).
 """
@@ -32,7 +36,7 @@ _XYZ = ("x", "y", "z")
 
 
 def signals_table(log: SimLog, signals: GaitSignals, *, every_k: int = 1,
-                  steps: tuple[int, int] | None = None) -> pd.DataFrame:
+                  steps: tuple[int, int] | None = None, extra: dict | None = None) -> pd.DataFrame:
     """The per-step signals of a run as a DataFrame, keeping every ``every_k``-th step.
 
     Parameters
@@ -43,6 +47,8 @@ def signals_table(log: SimLog, signals: GaitSignals, *, every_k: int = 1,
         Decimation: keep steps 0, k, 2k, ... (1 = full rate).
     steps
         Only the kept steps in ``[start, stop)`` (for writing long runs in chunks).
+    extra
+        More per-step columns, ``{name: (N,) array}`` (N at least the filled rows).
     """
     if not (isinstance(every_k, (int, np.integer)) and every_k >= 1):
         raise InputError(f"signals table: every_k must be an integer >= 1, got {every_k!r}")
@@ -54,6 +60,9 @@ def signals_table(log: SimLog, signals: GaitSignals, *, every_k: int = 1,
         rows = rows[(rows >= steps[0]) & (rows < steps[1])]
     actuated = log.joint_names[: log.q_target_rad.shape[1]]
     cols: dict[str, np.ndarray] = {"step": rows.astype(np.int64), "time_s": log.time_s[rows]}
+    offset = log.meta.get("trial_time_offset_s")
+    if offset is not None:
+        cols["trial_time_s"] = float(offset) + rows * log.dt_s
     for j, name in enumerate(log.joint_names):
         cols[f"q_{name}_rad"] = log.q_rad[rows, j]
     for j, name in enumerate(actuated):
@@ -84,13 +93,15 @@ def signals_table(log: SimLog, signals: GaitSignals, *, every_k: int = 1,
         cols[f"gait_cycle_{side}_pct"] = signals.gait_cycle_pct[rows, s]
     for a, axis in enumerate(_XYZ):
         cols[f"rig_moment_{axis}_nm"] = log.rig_moment_nm[rows, a]
+    for name, values in (extra or {}).items():
+        cols[name] = np.asarray(values)[rows]
     table = pd.DataFrame(cols)
     table.attrs = {"dt_s": float(log.dt_s), "every_k": int(every_k)}
     return table
 
 
 def write_signals_table(path: Path | str, log: SimLog, signals: GaitSignals, *, every_k: int = 1,
-                        chunk_steps: int = 10_000) -> Path:
+                        chunk_steps: int = 10_000, extra: dict | None = None) -> Path:
     """Write :func:`signals_table` to ``path`` as Parquet (atomically) and return the path.
 
     Written in row groups of ``chunk_steps`` steps, so a long run needs no full-size copy.
@@ -103,7 +114,7 @@ def write_signals_table(path: Path | str, log: SimLog, signals: GaitSignals, *, 
         writer = None
         try:
             for start in range(0, max(log.n_filled, 1), chunk_steps):
-                part = signals_table(log, signals, every_k=every_k, steps=(start, start + chunk_steps))
+                part = signals_table(log, signals, every_k=every_k, steps=(start, start + chunk_steps), extra=extra)
                 if len(part) == 0 and writer is not None:
                     continue
                 arrow = pa.Table.from_pandas(part, preserve_index=False)

@@ -1,0 +1,122 @@
+"""Is a run's physics plausible? The ``quality`` block of ``metrics.json`` and its warnings.
+
+"It ran" is not "it is right": a run can end ``ok`` while its joints sit at their torque
+limits, its feet land with several body weights or bounce, or the rig holds the body up.
+:func:`quality` measures those symptoms and compares each with a documented threshold
+(:data:`THRESHOLDS`); a run that crosses one keeps its status but gets a one-line warning
+(the CLI prints it on standard error) and ``quality.warnings`` lists it.
+
+- ``torque_limit_fraction``: share of samples with any actuated joint at its torque limit;
+- ``peak_vertical_force_bw``: the largest total vertical ground force, body weights
+  (walking: 1.1–1.2 at its two peaks);
+- ``spurious_contacts``: loaded or unloaded runs of a foot shorter than ``short_run_ms``
+  (a bouncing or chattering foot), counted away from the run's ends, with a foot loaded
+  while it carries more than ``contact_threshold_bw`` of body weight;
+- ``rig_moment_rms_nm_per_kg`` (rig runs): the largest per-axis RMS of the moment the rig
+  applies, per kg of body (what an exoskeleton frame would have to supply);
+- ``trunk_tracking_rms_m`` (runs that follow a planned trunk path): RMS distance of the
+  trunk from its plan.
+
+Pure NumPy: arrays in, a dict out. Units: N, N·m, kg, m, s.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+#: Thresholds above which a run gets a quality warning.
+THRESHOLDS = {
+    "torque_limit_fraction": 0.005,
+    "peak_vertical_force_bw": 1.5,
+    "spurious_contacts": 0,
+    "rig_moment_rms_nm_per_kg": 1.0,
+    "trunk_tracking_rms_m": 0.02,
+}
+#: A stance or swing shorter than this is a spurious contact, ms.
+SHORT_RUN_MS = 50.0
+#: A foot is loaded while it carries more than this share of body weight (2 % ≈ 19 N for Wilson).
+CONTACT_THRESHOLD_BW = 0.02
+
+
+def _short_runs(mask: np.ndarray, min_steps: int) -> int:
+    """Runs (of either value) shorter than ``min_steps`` that touch neither end of ``mask``."""
+    mask = np.asarray(mask, bool)
+    if len(mask) < 3:
+        return 0
+    edges = np.flatnonzero(mask[1:] != mask[:-1]) + 1
+    bounds = np.concatenate([[0], edges, [len(mask)]])
+    lengths = np.diff(bounds)
+    inner = lengths[1:-1]
+    return int(np.sum(inner < min_steps))
+
+
+def quality(*, dt_s: float, torque_nm: np.ndarray, torque_limit_nm: np.ndarray, foot_force_n: np.ndarray,
+            body_mass_kg: float, gravity_m_s2: float, rig_moment_nm: np.ndarray | None = None,
+            trunk_error_m: np.ndarray | None = None, short_run_ms: float = SHORT_RUN_MS,
+            contact_threshold_bw: float = CONTACT_THRESHOLD_BW, thresholds: dict | None = None) -> dict:
+    """The quality block of a run.
+
+    Parameters
+    ----------
+    dt_s : step, s.
+    torque_nm : (N, 12) applied joint torques, N·m.
+    torque_limit_nm : (12,) the servo's limits, N·m.
+    foot_force_n : (N, 2) vertical ground force on each foot, N.
+    body_mass_kg, gravity_m_s2 : for body weight.
+    rig_moment_nm : (N, 3) moment the rig applies (rig runs), N·m.
+    trunk_error_m : (N, 3) trunk position minus its plan (planned runs), m.
+
+    Returns
+    -------
+    dict with the measures, ``thresholds`` and ``warnings`` (one string per crossing).
+    """
+    limits = dict(THRESHOLDS, **(thresholds or {}))
+    weight = body_mass_kg * gravity_m_s2
+    torque = np.asarray(torque_nm, float)
+    ok = np.all(np.isfinite(torque), axis=1)
+    at_limit = np.abs(torque[ok]) >= np.asarray(torque_limit_nm, float) * (1 - 1e-6)
+    force = np.asarray(foot_force_n, float)
+    force = force[np.all(np.isfinite(force), axis=1)]
+    loaded = force > contact_threshold_bw * weight
+    min_steps = max(1, int(round(short_run_ms * 1e-3 / dt_s)))
+    out = {
+        "torque_limit_fraction": float(at_limit.any(axis=1).mean()) if len(at_limit) else 0.0,
+        "joints_at_limit": {},
+        "peak_vertical_force_bw": float(force.sum(axis=1).max() / weight) if len(force) else 0.0,
+        "peak_foot_force_bw": [float(force[:, i].max() / weight) if len(force) else 0.0 for i in range(2)],
+        "spurious_contacts": int(sum(_short_runs(loaded[:, i], min_steps) for i in range(loaded.shape[1]))),
+        "short_run_ms": short_run_ms, "contact_threshold_bw": contact_threshold_bw,
+    }
+    if at_limit.any():
+        from gaitlab.model.body import ACTUATED_JOINTS
+        fractions = at_limit.mean(axis=0)
+        out["joints_at_limit"] = {j: float(f) for j, f in zip(ACTUATED_JOINTS, fractions) if f > 0}
+    if rig_moment_nm is not None:
+        moment = np.asarray(rig_moment_nm, float)
+        moment = moment[np.all(np.isfinite(moment), axis=1)]
+        rms = np.sqrt(np.mean(moment**2, axis=0)) if len(moment) else np.zeros(3)
+        out["rig_moment_rms_nm_per_kg"] = float(rms.max() / body_mass_kg)
+    if trunk_error_m is not None:
+        err = np.asarray(trunk_error_m, float)
+        err = err[np.all(np.isfinite(err), axis=1)]
+        out["trunk_tracking_rms_m"] = float(np.sqrt(np.mean(np.sum(err**2, axis=1)))) if len(err) else 0.0
+    warnings = []
+    texts = {
+        "torque_limit_fraction": lambda v, t: f"{100 * v:.2f} % of samples have a joint at its torque limit "
+                                             f"(threshold {100 * t:.1f} %)",
+        "peak_vertical_force_bw": lambda v, t: f"peak vertical ground force {v:.2f} body weights (threshold {t:g})",
+        "spurious_contacts": lambda v, t: f"{v} spurious contact(s): a foot loaded or unloaded for under "
+                                          f"{short_run_ms:g} ms (threshold {t})",
+        "rig_moment_rms_nm_per_kg": lambda v, t: f"the rig supplies {v:.2f} N·m/kg RMS of moment (threshold {t:g})",
+        "trunk_tracking_rms_m": lambda v, t: f"the trunk is {1000 * v:.0f} mm RMS from its planned path "
+                                             f"(threshold {1000 * t:.0f} mm)",
+    }
+    for key, text in texts.items():
+        if key in out and out[key] > limits[key]:
+            warnings.append(text(out[key], limits[key]))
+    out["thresholds"] = limits
+    out["warnings"] = warnings
+    return out
+
+
+__all__ = ["CONTACT_THRESHOLD_BW", "SHORT_RUN_MS", "THRESHOLDS", "quality"]
