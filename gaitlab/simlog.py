@@ -16,6 +16,8 @@ from dataclasses import dataclass, field, fields
 
 import numpy as np
 
+from gaitlab.errors import InputError
+
 
 @dataclass
 class SimLog:
@@ -34,6 +36,10 @@ class SimLog:
     sphere_switch : (S,) "heel", "met1", "met5" or "" for non-switch spheres.
     sphere_radius_m : contact-sphere radius.
     rig : True when the trunk hangs on the x/y/z rig.
+    sphere_on_toe : (S,) bool, True for the spheres carried by the toe link; None when the
+        writer did not set it: then :meth:`toe_sphere_mask` reads it from the sphere names
+        and the default layout (:data:`gaitlab.model.body.DEFAULT_SPHERES`).
+    gravity_m_s2 : the simulation's gravity g, m/s² (body weight = ``total_mass_kg * g``).
 
     Per-step columns
     ----------------
@@ -91,14 +97,18 @@ class SimLog:
     rig_moment_nm: np.ndarray
     n_filled: int = 0
     meta: dict = field(default_factory=dict)
+    sphere_on_toe: np.ndarray | None = None
+    gravity_m_s2: float = 9.81
 
     STATIC = ("dt_s", "joint_names", "link_names", "link_mass_kg", "link_inertia_diag_kg_m2",
-              "sphere_names", "sphere_side", "sphere_switch", "sphere_radius_m", "rig", "n_filled", "meta")
+              "sphere_names", "sphere_side", "sphere_switch", "sphere_radius_m", "rig", "n_filled", "meta",
+              "sphere_on_toe", "gravity_m_s2")
 
     @classmethod
     def empty(cls, n_steps: int, dt_s: float, joint_names, link_names, link_mass_kg,
               link_inertia_diag_kg_m2, sphere_names, sphere_side, sphere_switch,
-              sphere_radius_m: float, rig: bool, n_actuated: int = 12) -> "SimLog":
+              sphere_radius_m: float, rig: bool, n_actuated: int = 12, sphere_on_toe=None,
+              gravity_m_s2: float = 9.81) -> "SimLog":
         """Preallocate a log for ``n_steps`` rows (zeros; orientations identity)."""
         n, j, l_, s = n_steps, len(joint_names), len(link_names), len(sphere_names)
         z = lambda *shape: np.zeros(shape)  # noqa: E731
@@ -119,6 +129,8 @@ class SimLog:
             sphere_normal_force_n=z(n, s), sphere_contact_position_in_world_m=z(n, s, 3),
             sphere_center_in_world_m=z(n, s, 3), sphere_friction_force_n=z(n, s, 2),
             rig_force_n=z(n, 3), rig_moment_nm=z(n, 3),
+            sphere_on_toe=None if sphere_on_toe is None else np.asarray(sphere_on_toe, bool),
+            gravity_m_s2=float(gravity_m_s2),
         )
 
     def column_names(self) -> list[str]:
@@ -137,6 +149,36 @@ class SimLog:
     @property
     def total_mass_kg(self) -> float:
         return float(np.sum(self.link_mass_kg))
+
+    @property
+    def body_weight_n(self) -> float:
+        """Body weight ``total_mass_kg * gravity_m_s2``, N."""
+        return self.total_mass_kg * self.gravity_m_s2
+
+    def toe_sphere_mask(self) -> np.ndarray:
+        """Boolean (S,) mask of the spheres on the toe links.
+
+        ``sphere_on_toe`` when it is set; otherwise each sphere name is matched to the
+        default layout's link names (``<side>_sphere_<name>``, :data:`DEFAULT_SPHERES`).
+
+        Raises
+        ------
+        InputError : a sphere name that is not in the default layout and no ``sphere_on_toe``.
+        """
+        if self.sphere_on_toe is not None:
+            on_toe = np.asarray(self.sphere_on_toe, bool)
+            if on_toe.shape != (len(self.sphere_names),):
+                raise InputError(f"SimLog.sphere_on_toe has shape {on_toe.shape}: give one bool per sphere "
+                                 f"({len(self.sphere_names)})")
+            return on_toe
+        from gaitlab.model.body import DEFAULT_SPHERES, SIDES
+        from gaitlab.model.urdf import sphere_link_name
+        layout = {sphere_link_name(side, sp.name): sp.on_toe for side in SIDES for sp in DEFAULT_SPHERES}
+        unknown = [n for n in self.sphere_names if n not in layout]
+        if unknown:
+            raise InputError(f"SimLog: sphere {unknown[0]!r} is not in the default layout; set "
+                             f"SimLog.sphere_on_toe (True for the toe-link spheres)")
+        return np.array([layout[n] for n in self.sphere_names], bool)
 
     def sphere_mask(self, side: str, switch: str | None = None) -> np.ndarray:
         """Boolean (S,) mask of one foot's spheres, optionally only one switch."""
