@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from gaitlab.analysis import gait
-from gaitlab.analysis.signals import PHASE_F, PHASE_H
+from gaitlab.analysis.signals import PHASE_F, PHASE_H, PHASE_S
 from gaitlab.analysis.zmp import center_of_pressure
 from synthetic import SWITCH_FORCES_N, foot_sphere_xy, scripted_gait_log
 
@@ -37,7 +37,8 @@ def test_side_parameters(walk):
         assert p["swing_pct"] == pytest.approx(40.0, abs=1e-9)
         assert p["stride_time_s"] == pytest.approx(1.0, abs=1e-12)
         assert p["phases_seen"] == ["HFPS"] * 4 and p["hfps_fraction"] == 1.0
-    assert gait.double_support_pct(phase, [e[0] for e in events]) == pytest.approx(20.0, abs=1e-9)
+    assert gait.double_support_pct(phase != PHASE_S, [e[0] for e in events]) == pytest.approx(20.0, abs=1e-9)
+    assert gait.stance_pct(phase[:, 0] != PHASE_S, events[0][0]) == pytest.approx(60.0, abs=1e-9)
     assert gait.cadence_steps_per_min([1.0, 1.0]) == pytest.approx(120.0)
 
 
@@ -91,3 +92,4 @@ def test_slip_per_stance(slip_m):
         assert len(slip) == (5 if side == "l" else 4)  # the last right stance runs past the end
         # the points slide slip_m over the 600-sample stance; the last sample's move is after toe off
         np.testing.assert_allclose(slip, 1000 * slip_m * 599 / 600, atol=1e-9)
+

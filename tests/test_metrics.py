@@ -9,11 +9,13 @@ import numpy as np
 import pytest
 
 from gaitlab.analysis.metrics import common_metrics, compute_signals
+from gaitlab.analysis.signals import PHASE_P, PHASE_S
 from gaitlab.errors import InputError
 from synthetic import scripted_gait_log, sphere_index, translating_body_log
 
 G = 9.81
-SIDE_KEYS = {"stance_pct", "swing_pct", "strides", "stride_time_s", "phases_seen", "hfps_fraction"}
+SIDE_KEYS = {"stance_pct", "swing_pct", "strides", "stride_time_s", "phases_seen", "hfps_fraction",
+             "loaded_stance_pct"}
 
 
 @pytest.fixture(scope="module")
@@ -32,7 +34,14 @@ def test_signals_shapes_and_phase(walk):
     np.testing.assert_array_equal(sig.phase, phase)  # phases last ≥ 100 ms: the debounce keeps them
     np.testing.assert_allclose(sig.total_normal_force_n, log.sphere_normal_force_n.sum(axis=1))
     assert sig.heel_strike_idx[0].tolist() == [200, 1200, 2200, 3200, 4200]
-    assert sig.params["debounce_ms"] == 20.0 and sig.params["force_threshold_n"] == 10.0
+    assert sig.params["debounce_ms"] == 20.0 and sig.params["contact_debounce_ms"] == 30.0
+    # thresholds are fractions of body weight; for Wilson (96.78 kg here) the former 10 / 20 / 1 N
+    weight_n = log.total_mass_kg * 9.81
+    assert sig.params["body_weight_n"] == pytest.approx(weight_n) and sig.params["gravity_m_s2"] == 9.81
+    assert sig.params["force_threshold_n"] == pytest.approx(0.0105 * weight_n) == pytest.approx(10.0, rel=0.005)
+    assert sig.params["min_load_n"] == pytest.approx(20.0, rel=0.005)
+    assert sig.params["contact_threshold_n"] == pytest.approx(1.0, rel=0.005)
+    np.testing.assert_array_equal(sig.foot_loaded, phase != PHASE_S)  # scripted: loaded exactly in stance
 
 
 def test_common_metrics_keys_values_and_json(walk):
@@ -40,8 +49,8 @@ def test_common_metrics_keys_values_and_json(walk):
     m = common_metrics(log, sig)
     json.dumps(m, allow_nan=False)
     assert set(m) == {"gait", "zmp", "cog", "torque", "slip"}  # no rig on a free-floating log
-    assert set(m["gait"]) == {"left", "right", "double_support_pct", "cadence_steps_per_min",
-                              "step_length_m", "step_width_m"}
+    assert set(m["gait"]) == {"left", "right", "double_support_pct", "loaded_double_support_pct",
+                              "cadence_steps_per_min", "step_length_m", "step_width_m"}
     assert set(m["gait"]["left"]) == SIDE_KEYS == set(m["gait"]["right"])
     assert set(m["zmp"]) == {"support_fraction", "lateral_rms_m", "model_vs_contact_rms_m"}
     assert set(m["cog"]) == {"lateral_drift_m_per_stride", "lateral_rms_m", "forward_speed_m_s"}
@@ -50,6 +59,9 @@ def test_common_metrics_keys_values_and_json(walk):
     g = m["gait"]
     assert g["left"]["stance_pct"] == pytest.approx(60.0) and g["right"]["strides"] == 4
     assert g["double_support_pct"] == pytest.approx(20.0)
+    # the scripted loads have no chatter: the phases and the raw loaded masks agree exactly
+    assert g["loaded_double_support_pct"] == pytest.approx(20.0)
+    assert g["left"]["loaded_stance_pct"] == pytest.approx(60.0) == g["right"]["loaded_stance_pct"]
     assert g["cadence_steps_per_min"] == pytest.approx(120.0)
     assert g["step_length_m"] == pytest.approx(0.3, abs=1e-9)
     assert m["torque"]["r_knee"] == pytest.approx(40.0, abs=1e-3)
@@ -89,16 +101,19 @@ def test_cog_drift_and_sway():
     assert m["cog"]["lateral_rms_m"] == pytest.approx(0.02 / np.sqrt(2), rel=1e-4)
 
 
-def test_model_zmp_agrees_with_contact_zmp_when_forces_balance_the_dynamics():
-    """Free-floating body: contact forces built from Newton–Euler (total M(g + z̈) at the analytic ZMP)."""
+@pytest.mark.parametrize("g", [G, 3.71])
+def test_model_zmp_agrees_with_contact_zmp_when_forces_balance_the_dynamics(g):
+    """Free-floating body: contact forces built from Newton–Euler (total M(g + z̈) at the analytic ZMP),
+    on Earth and with Mars's gravity: the analysis takes g from the log."""
     def traj(t):
         w, a = 2 * np.pi, np.array([0.05, 0.04, 0.01])
         s, c = np.sin(w * t)[:, None], np.cos(w * t)[:, None]
         return np.array([0.0, 0.0, 0.85]) + a * s, a * w * c, -a * w**2 * s
 
     log, com_m, acc = translating_body_log(traj, n_steps=1500)
-    p = com_m[:, :2] - com_m[:, 2:3] * acc[:, :2] / (G + acc[:, 2:3])
-    vertical = log.total_mass_kg * (G + acc[:, 2])
+    log.gravity_m_s2 = g
+    p = com_m[:, :2] - com_m[:, 2:3] * acc[:, :2] / (g + acc[:, 2:3])
+    vertical = log.total_mass_kg * (g + acc[:, 2])
     corners = {("l", "heel"): (-2.0, -2.0), ("l", "met1"): (2.0, -2.0), ("r", "heel"): (0.0, 2.0)}
     idx = [sphere_index(log, s, w) for s, w in corners]
     tri = np.array(list(corners.values()))
@@ -109,10 +124,40 @@ def test_model_zmp_agrees_with_contact_zmp_when_forces_balance_the_dynamics():
     log.sphere_contact_position_in_world_m[:, idx, :2] = tri[None]
     sig = compute_signals(log, derivative="central")  # analytic samples, not a semi-implicit integration
     m = common_metrics(log, sig)
+    assert sig.params["gravity_m_s2"] == g and sig.params["body_weight_n"] == pytest.approx(log.total_mass_kg * g)
     np.testing.assert_allclose(sig.zmp_contact_in_world_m, p, atol=1e-12)
     assert m["zmp"]["model_vs_contact_rms_m"] < 2e-5
     assert m["zmp"]["support_fraction"] == 1.0
     assert np.all(sig.zmp_margin_m > 0)
+
+
+def _scaled_walk_with_toe_push_off(mass_kg):
+    """The scripted walk for a body of ``mass_kg``: link masses and forces scaled from Wilson's,
+    plus 50 ms after each push-off loaded only on the hallux sphere, at 1.5 % of body weight."""
+    log, phase = scripted_gait_log(duration_s=3.2)
+    k = mass_kg / log.total_mass_kg
+    log.link_mass_kg = log.link_mass_kg * k
+    log.sphere_normal_force_n *= k
+    hallux = log.sphere_names.index("l_sphere_hallux")
+    for end in (800, 1800, 2800):  # the left foot's toe offs in the scripted walk
+        log.sphere_normal_force_n[end:end + 50, hallux] = 0.015 * log.body_weight_n
+    return log, phase
+
+
+def test_thresholds_follow_body_weight():
+    """The same walk at 40 kg and at 120 kg gives the same phases: the light toe push-off (5.9 N and
+    17.7 N, across the former absolute 10 N) is stance for both, P, and toe off comes 50 ms later."""
+    results = []
+    for mass in (40.0, 120.0):
+        log, phase = _scaled_walk_with_toe_push_off(mass)
+        sig = compute_signals(log)
+        assert sig.params["force_threshold_n"] == pytest.approx(0.0105 * mass * G)
+        results.append(sig)
+        m = common_metrics(log, sig)["gait"]["left"]
+        assert m["stance_pct"] == pytest.approx(65.0) == m["loaded_stance_pct"]  # 600 + 50 of 1000 ms
+    np.testing.assert_array_equal(results[0].phase, results[1].phase)
+    assert results[0].toe_off_idx[0].tolist() == [850, 1850, 2850]
+    assert np.all(results[0].phase[800:850, 0] == PHASE_P)
 
 
 def test_rig_metrics():

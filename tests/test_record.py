@@ -114,7 +114,8 @@ def synthetic_run(duration_s: float = 2.0, dt_s: float = 0.001, rig: bool = Fals
         zmp_contact_in_world_m=zmp, zmp_model_in_world_m=zmp + 0.002, cop_in_world_m=cop,
         total_normal_force_n=force.sum(axis=1), foot_normal_force_n=foot_force,
         zmp_margin_m=np.full(n, 0.01), switch_closed=closed, basograph=closed.sum(axis=2).astype(float),
-        phase=phase, heel_strike_idx=heel_strikes, toe_off_idx=toe_offs, stride_index=stride_index,
+        region_loaded=np.stack([closed[..., 0], closed[..., 1:].any(axis=2), np.zeros_like(closed[..., 0])], axis=2),
+        foot_loaded=closed.any(axis=2), phase=phase, heel_strike_idx=heel_strikes, toe_off_idx=toe_offs, stride_index=stride_index,
         gait_cycle_pct=pct, params={"force_threshold_n": SWITCH_FORCE_N},
     )
     return log, signals, spec

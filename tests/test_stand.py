@@ -2,6 +2,7 @@
 
 import json
 
+import numpy as np
 import pytest
 
 from gaitlab import cli
@@ -54,3 +55,32 @@ def test_out_dir_that_is_not_empty_is_refused(tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "not empty" in err[0]
     assert sorted(p.name for p in tmp_path.iterdir()) == ["keep.txt"]
+
+
+@pytest.fixture(scope="module")
+def light_and_heavy(tmp_path_factory):
+    from gaitlab import experiments
+    root = tmp_path_factory.mktemp("stand_mass")
+    return {mass: experiments.stand(preset_name="anthropometric", mass_kg=mass, duration_s=1.0,
+                                    out=root / f"m{mass:.0f}")
+            for mass in (40.0, 120.0)}
+
+
+def test_light_and_heavy_subjects_stand_in_the_same_phases(light_and_heavy):
+    """40 kg and 120 kg (same height): thresholds are 1.05 % of each body weight (4.1 N and 12.4 N),
+    so both stand flat-footed on heel and mid/met spheres, every switch closed, in the same phases."""
+    readings = {}
+    for mass, run in light_and_heavy.items():
+        assert run.status == "ok"
+        log, sig = run.log, run.signals
+        weight_n = mass * 9.81
+        assert sig.params["body_weight_n"] == pytest.approx(weight_n, rel=0.01)  # N (+1 g per sphere)
+        assert sig.params["force_threshold_n"] == pytest.approx(0.0105 * sig.params["body_weight_n"])
+        last = slice(log.n_filled - 500, log.n_filled)  # the last 0.5 s
+        readings[mass] = (sig.phase[last], sig.region_loaded[last, :, :2], sig.switch_closed[last])
+        assert run.metrics["stand"]["both_feet_flat"] and run.metrics["stand"]["all_switches_closed"]
+        assert sig.foot_loaded[last].all()
+    (phase_40, regions_40, switches_40), (phase_120, regions_120, switches_120) = readings.values()
+    np.testing.assert_array_equal(phase_40, phase_120)
+    np.testing.assert_array_equal(regions_40, regions_120)  # heel and mid_met regions loaded on both feet
+    np.testing.assert_array_equal(switches_40, switches_120)

@@ -77,16 +77,12 @@ def side_parameters(phase: np.ndarray, heel_strike_idx: np.ndarray, dt_s: float)
     """
     phase = np.asarray(phase)
     hs = np.asarray(heel_strike_idx, int)
-    stance, seen = [], []
-    for start, end in zip(hs[:-1], hs[1:]):
-        stride = phase[start:end]
-        stance.append(100.0 * np.mean(stride != PHASE_S))
-        seen.append(_phase_string(stride))
+    seen = [_phase_string(phase[start:end]) for start, end in zip(hs[:-1], hs[1:])]
     n = len(seen)
-    stance_pct = float(np.mean(stance)) if n else float("nan")
+    stance = stance_pct(phase != PHASE_S, hs)
     return {
-        "stance_pct": stance_pct,
-        "swing_pct": 100.0 - stance_pct,
+        "stance_pct": stance,
+        "swing_pct": 100.0 - stance,
         "strides": n,
         "stride_time_s": float(np.mean(np.diff(hs)) * dt_s) if n else float("nan"),
         "phases_seen": seen,
@@ -94,13 +90,35 @@ def side_parameters(phase: np.ndarray, heel_strike_idx: np.ndarray, dt_s: float)
     }
 
 
-def double_support_pct(phase: np.ndarray, heel_strike_idx: list[np.ndarray]) -> float:
-    """Percent of time both feet are loaded, over complete strides.
+def stance_pct(stance: np.ndarray, heel_strike_idx: np.ndarray) -> float:
+    """Percent of each complete stride spent in stance, averaged over the strides.
+
+    Parameters
+    ----------
+    stance : (N,) bool, the foot in stance (``phase != PHASE_S``, or a raw loaded mask).
+    heel_strike_idx : heel strikes delimiting the strides.
+
+    Returns
+    -------
+    Mean stance percentage over the strides; NaN without a complete stride.
+    """
+    stance = np.asarray(stance, bool)
+    hs = np.asarray(heel_strike_idx, int)
+    per_stride = [100.0 * np.mean(stance[a:b]) for a, b in zip(hs[:-1], hs[1:])]
+    return float(np.mean(per_stride)) if per_stride else float("nan")
+
+
+def double_support_pct(stance: np.ndarray, heel_strike_idx: list[np.ndarray]) -> float:
+    """Percent of time both feet are in stance, over complete strides.
 
     Computed within each foot's complete strides and averaged over the feet that have any.
-    ``phase`` is (N, 2).
+
+    Parameters
+    ----------
+    stance : (N, 2) bool per foot (``phase != PHASE_S``, or the raw loaded masks).
+    heel_strike_idx : per side, the heel strikes delimiting the strides.
     """
-    both = np.all(np.asarray(phase) != PHASE_S, axis=1)
+    both = np.all(np.asarray(stance, bool), axis=1)
     per_side = [100.0 * np.mean(both[hs[0]:hs[-1]]) for hs in heel_strike_idx if len(hs) >= 2]
     return float(np.mean(per_side)) if per_side else float("nan")
 

@@ -7,39 +7,59 @@ import math
 import numpy as np
 
 from gaitlab.analysis import com, footswitch, gait, support, zmp
-from gaitlab.analysis.signals import GaitSignals
+from gaitlab.analysis.signals import PHASE_S, GaitSignals
 from gaitlab.errors import InputError
 from gaitlab.model.body import SIDES
 from gaitlab.simlog import SimLog
 
-#: Default per-sphere force (N) above which a sphere belongs to the support polygon and
-#: counts for slip; below it PyBullet reports contact-margin points and numerical residue.
-CONTACT_THRESHOLD_N = 1.0
+#: Default per-sphere force above which a sphere belongs to the support polygon and counts for
+#: slip, as a fraction of body weight: 0.105 % BW, i.e. 1.0 N for Wilson (96.8 kg, the former
+#: absolute default); below it PyBullet reports contact-margin points and numerical residue.
+CONTACT_THRESHOLD_BW = 0.00105
 
 #: Tolerance (m) of "ZMP inside the support polygon" in ``zmp.support_fraction``.
 SUPPORT_TOLERANCE_M = 0.001
 
 
-def compute_signals(log: SimLog, force_threshold_n: float = footswitch.FORCE_THRESHOLD_N,
-                    min_load_n: float = zmp.MIN_LOAD_N, debounce_ms: float = footswitch.DEBOUNCE_MS,
-                    cutoff_hz: float = footswitch.CUTOFF_HZ, contact_threshold_n: float = CONTACT_THRESHOLD_N,
-                    derivative: str = "backward", gravity_m_s2: float = zmp.GRAVITY_M_S2) -> GaitSignals:
+def _fraction(name: str, value: float) -> float:
+    if not (isinstance(value, (int, float, np.floating)) and np.isfinite(value) and 0.0 <= value < 1.0):
+        raise InputError(f"{name}={value!r}: give a fraction of body weight in [0, 1)")
+    return float(value)
+
+
+def compute_signals(log: SimLog, force_threshold_bw: float = footswitch.FORCE_THRESHOLD_BW,
+                    min_load_bw: float = zmp.MIN_LOAD_BW, debounce_ms: float = footswitch.DEBOUNCE_MS,
+                    cutoff_hz: float = footswitch.CUTOFF_HZ, contact_threshold_bw: float = CONTACT_THRESHOLD_BW,
+                    derivative: str = "backward",
+                    contact_debounce_ms: float = footswitch.CONTACT_DEBOUNCE_MS) -> GaitSignals:
     """Every derived signal of a run (the filled rows of ``log``).
+
+    Force thresholds are fractions of the body weight ``log.total_mass_kg * log.gravity_m_s2``
+    (the defaults give 10 / 20 / 1 N for Wilson's 96.8 kg); the newtons used are in ``params``.
 
     Parameters
     ----------
     log : the run.
-    force_threshold_n : foot-switch threshold per switch sphere, N.
-    min_load_n : total load below which ZMP / CoP are undefined, N.
-    debounce_ms : minimum duration of a foot phase, ms.
+    force_threshold_bw : per-sphere threshold of the foot switches and of the loaded foot
+        regions (phases), fraction of body weight.
+    min_load_bw : total load below which ZMP / CoP are undefined, fraction of body weight.
+    debounce_ms : minimum duration of a sub-phase H/F/P inside a stance, ms.
     cutoff_hz : basograph low-pass cutoff, Hz.
-    contact_threshold_n : per-sphere force for the support polygon, N.
+    contact_threshold_bw : per-sphere force for the support polygon and slip, fraction of body weight.
     derivative : how momentum rates are taken (:func:`gaitlab.analysis.com.time_derivative`):
         "backward" matches PyBullet's integrator; "central" or "savgol" for other sources.
-    gravity_m_s2 : g, m/s².
+    contact_debounce_ms : minimum duration of a contact and of a gap inside one (loaded vs
+        swing), ms.
     """
     if log.n_filled < 2:
         raise InputError(f"SimLog has {log.n_filled} filled steps: analysis needs at least 2 (set n_filled)")
+    gravity = log.gravity_m_s2
+    if not (np.isfinite(gravity) and gravity > 0):
+        raise InputError(f"SimLog.gravity_m_s2={gravity!r}: must be a positive acceleration in m/s²")
+    weight_n = log.body_weight_n
+    force_threshold_n = _fraction("force_threshold_bw", force_threshold_bw) * weight_n
+    min_load_n = _fraction("min_load_bw", min_load_bw) * weight_n
+    contact_threshold_n = _fraction("contact_threshold_bw", contact_threshold_bw) * weight_n
     log = log.truncated()
     dt = log.dt_s
     mass = log.link_mass_kg
@@ -50,7 +70,7 @@ def compute_signals(log: SimLog, force_threshold_n: float = footswitch.FORCE_THR
         mass, log.link_inertia_diag_kg_m2, log.link_com_position_in_world_m, log.link_com_velocity_in_world_m_s,
         log.link_orientation_xyzw, log.link_angular_velocity_in_world_rad_s)
     zmp_model = zmp.multibody_zmp(log.total_mass_kg, com_pos, com.time_derivative(momentum, dt, derivative),
-                                  com.time_derivative(angular, dt, derivative), gravity_m_s2)
+                                  com.time_derivative(angular, dt, derivative), gravity)
 
     force, contact = log.sphere_normal_force_n, log.sphere_contact_position_in_world_m
     zmp_contact = zmp.center_of_pressure(force, contact, None, min_load_n)
@@ -62,7 +82,9 @@ def compute_signals(log: SimLog, force_threshold_n: float = footswitch.FORCE_THR
     margin = support.support_margin(zmp_contact, contact, force > contact_threshold_n)
 
     closed = footswitch.switch_closed(force, log.sphere_side, log.sphere_switch, force_threshold_n)
-    phase = footswitch.foot_phase(closed, dt, debounce_ms)
+    regions = footswitch.sphere_regions(log.sphere_switch, log.toe_sphere_mask())
+    loaded = footswitch.region_loaded(force, log.sphere_side, regions, force_threshold_n)
+    phase = footswitch.foot_phase(loaded, dt, debounce_ms, contact_debounce_ms)
     events = [gait.gait_events(phase[:, i]) for i in range(len(SIDES))]
     heel_strikes = [e[0] for e in events]
     stride_index, cycle_pct = gait.stride_arrays(heel_strikes, len(phase))
@@ -70,14 +92,29 @@ def compute_signals(log: SimLog, force_threshold_n: float = footswitch.FORCE_THR
         com_in_world_m=com_pos, com_velocity_in_world_m_s=com_vel,
         zmp_contact_in_world_m=zmp_contact, zmp_model_in_world_m=zmp_model, cop_in_world_m=cop,
         total_normal_force_n=foot_force.sum(axis=1), foot_normal_force_n=foot_force, zmp_margin_m=margin,
-        switch_closed=closed, basograph=footswitch.basograph(closed, dt, cutoff_hz), phase=phase,
+        switch_closed=closed, basograph=footswitch.basograph(closed, dt, cutoff_hz),
+        region_loaded=loaded, foot_loaded=loaded.any(axis=2), phase=phase,
         heel_strike_idx=heel_strikes, toe_off_idx=[e[1] for e in events],
         stride_index=stride_index, gait_cycle_pct=cycle_pct,
-        params={"force_threshold_n": force_threshold_n, "min_load_n": min_load_n, "debounce_ms": debounce_ms,
-                "cutoff_hz": cutoff_hz, "basograph_order": 2, "contact_threshold_n": contact_threshold_n,
-                "momentum_derivative": derivative,
-                "gravity_m_s2": gravity_m_s2},
+        params={"body_weight_n": weight_n, "gravity_m_s2": gravity,
+                "force_threshold_bw": force_threshold_bw, "force_threshold_n": force_threshold_n,
+                "min_load_bw": min_load_bw, "min_load_n": min_load_n,
+                "contact_threshold_bw": contact_threshold_bw, "contact_threshold_n": contact_threshold_n,
+                "debounce_ms": debounce_ms, "contact_debounce_ms": contact_debounce_ms,
+                "cutoff_hz": cutoff_hz, "basograph_order": 2, "momentum_derivative": derivative,
+                "phase_regions": _region_names(log.sphere_names, regions)},
     )
+
+
+def _region_names(sphere_names, regions) -> dict:
+    """{region: sphere names without their side prefix} (e.g. ``l_sphere_met1`` -> ``met1``)."""
+    out = {}
+    for name, region in zip(sphere_names, regions):
+        names = out.setdefault(footswitch.REGIONS[region], [])
+        short = name.split("_sphere_", 1)[-1]
+        if short not in names:
+            names.append(short)
+    return out
 
 
 def _clean(x):
@@ -112,7 +149,13 @@ def common_metrics(log: SimLog, signals: GaitSignals, skip_s: float = 0.0) -> di
     Steps before ``time_s[0] + skip_s`` (settling) are excluded; gait parameters use the
     strides and stances that start after it. ZMP lateral RMS is about its mean; CoM lateral
     RMS is about its linear trend (the trend is the drift, reported per stride).
-    Returns plain Python values (NaN → None).
+
+    ``gait`` holds, per side, ``stance_pct``/``swing_pct`` (from the debounced phases),
+    ``loaded_stance_pct`` (from the raw loaded mask, any sphere above the threshold, over the
+    same strides: the cross-check of the phases), strides, stride time, phase sequences; and
+    ``double_support_pct`` (phases) with ``loaded_double_support_pct`` (loaded masks),
+    ``cadence_steps_per_min``, ``step_length_m`` and ``step_width_m``. Returns plain Python
+    values (NaN → None).
     """
     log = log.truncated(len(signals.phase))
     t = log.time_s
@@ -122,11 +165,14 @@ def common_metrics(log: SimLog, signals: GaitSignals, skip_s: float = 0.0) -> di
     hs = [h[h >= i0] for h in signals.heel_strike_idx]
     to = [x[x >= i0] for x in signals.toe_off_idx]
 
-    sides = {name: gait.side_parameters(signals.phase[:, i], hs[i], log.dt_s)
-             for i, name in enumerate(("left", "right"))}
+    sides = {}
+    for i, name in enumerate(("left", "right")):
+        sides[name] = gait.side_parameters(signals.phase[:, i], hs[i], log.dt_s)
+        sides[name]["loaded_stance_pct"] = gait.stance_pct(signals.foot_loaded[:, i], hs[i])
     stride_times = [sides[s]["stride_time_s"] for s in sides]
     length_m, width_m = gait.step_length_width(signals.cop_in_world_m, hs, to)
-    gait_out = {**sides, "double_support_pct": gait.double_support_pct(signals.phase, hs),
+    gait_out = {**sides, "double_support_pct": gait.double_support_pct(signals.phase != PHASE_S, hs),
+                "loaded_double_support_pct": gait.double_support_pct(signals.foot_loaded, hs),
                 "cadence_steps_per_min": gait.cadence_steps_per_min(stride_times),
                 "step_length_m": length_m, "step_width_m": width_m}
 
@@ -159,7 +205,8 @@ def common_metrics(log: SimLog, signals: GaitSignals, skip_s: float = 0.0) -> di
         mask = log.sphere_mask(side)
         disp = gait.contact_displacement(log.sphere_normal_force_n[:, mask],
                                          log.sphere_contact_position_in_world_m[:, mask],
-                                         signals.params.get("contact_threshold_n", CONTACT_THRESHOLD_N))
+                                         signals.params.get("contact_threshold_n",
+                                                            CONTACT_THRESHOLD_BW * log.body_weight_n))
         slip = gait.slip_per_stance_mm(disp, gait.stances(hs[i], to[i]))
         slip_out[f"{('left', 'right')[i]}_mm_per_stance"] = float(np.mean(slip)) if len(slip) else float("nan")
 

@@ -34,11 +34,18 @@ class GaitSignals:
         (positive inside); NaN when undefined.
     switch_closed : (N, 2, 3) bool [step, side, switch] with switches ("heel", "met1", "met5").
     basograph : (N, 2) the thesis's signal: closed switches of each foot summed, low-passed.
-    phase : (N, 2) int phase codes (PHASE_S/H/F/P) after the debounce.
+    region_loaded : (N, 2, 3) bool [step, side, region], regions ("heel", "mid_met", "toe") of
+        :data:`gaitlab.analysis.footswitch.REGIONS`: any of the region's spheres above the
+        threshold (no debounce).
+    foot_loaded : (N, 2) bool, the foot's loaded mask: any of its spheres, toe spheres
+        included, above the threshold (no debounce); the phase is its debounced reading.
+    phase : (N, 2) int phase codes (PHASE_S/H/F/P) after the debounce, from all of a foot's
+        spheres (:func:`gaitlab.analysis.footswitch.foot_phase`).
     heel_strike_idx, toe_off_idx : per side, a sorted int array of step indices.
     stride_index : (N, 2) int stride number per side (-1 before the first heel strike).
     gait_cycle_pct : (N, 2) percent of the current stride (0-100), NaN outside strides.
-    params : the thresholds and filter settings used (force_threshold_n, debounce_ms, ...).
+    params : the thresholds and filter settings used (force_threshold_bw and the resulting
+        force_threshold_n, body_weight_n, debounce_ms, ...).
     """
 
     com_in_world_m: np.ndarray
@@ -51,6 +58,8 @@ class GaitSignals:
     zmp_margin_m: np.ndarray
     switch_closed: np.ndarray
     basograph: np.ndarray
+    region_loaded: np.ndarray
+    foot_loaded: np.ndarray
     phase: np.ndarray
     heel_strike_idx: list
     toe_off_idx: list

@@ -7,17 +7,15 @@ from __future__ import annotations
 
 import numpy as np
 
-#: Default load below which a ZMP/CoP is undefined, N. About 2 % of Wilson's weight
-#: (97 kg, 950 N): well below any real stance load, well above the residual forces of a
-#: foot that is leaving or just touching the ground, whose CoP is dominated by noise.
-MIN_LOAD_N = 20.0
-
-#: Gravity, m/s² (DESIGN.md).
-GRAVITY_M_S2 = 9.81
+#: Default load below which a ZMP/CoP is undefined, as a fraction of body weight: 2.1 % BW,
+#: i.e. 20 N for Wilson (96.8 kg, the former absolute default): well below any real stance
+#: load, well above the residual forces of a foot that is leaving or just touching the
+#: ground, whose CoP is dominated by noise.
+MIN_LOAD_BW = 0.021
 
 
 def center_of_pressure(sphere_normal_force_n: np.ndarray, sphere_contact_position_in_world_m: np.ndarray,
-                       sphere_mask: np.ndarray | None = None, min_load_n: float = MIN_LOAD_N) -> np.ndarray:
+                       sphere_mask: np.ndarray | None = None, min_load_n: float = 0.0) -> np.ndarray:
     """Force-weighted mean of the contact points (eqs. 6–7): ``Σ N_i p_i / Σ N_i``.
 
     Over all spheres this is the contact ZMP; with one foot's ``sphere_mask`` it is that
@@ -28,11 +26,12 @@ def center_of_pressure(sphere_normal_force_n: np.ndarray, sphere_contact_positio
     sphere_normal_force_n : (N, S) normal forces in N.
     sphere_contact_position_in_world_m : (N, S, 3) contact points in m.
     sphere_mask : (S,) bool, spheres to include (default all).
-    min_load_n : total load in N below which the result is NaN.
+    min_load_n : total load in N below which the result is NaN (default 0: NaN only
+        without any load; the analysis passes ``MIN_LOAD_BW`` × body weight).
 
     Returns
     -------
-    (N, 2) x, y in m; NaN where ``Σ N < min_load_n``.
+    (N, 2) x, y in m; NaN where ``Σ N < min_load_n`` or nothing is loaded.
     """
     force = np.clip(np.asarray(sphere_normal_force_n, float), 0.0, None)
     pos = np.asarray(sphere_contact_position_in_world_m, float)[..., :2]
@@ -42,13 +41,13 @@ def center_of_pressure(sphere_normal_force_n: np.ndarray, sphere_contact_positio
     total = force.sum(axis=1)
     with np.errstate(invalid="ignore", divide="ignore"):
         cop = np.einsum("ns,nsk->nk", force, pos) / total[:, None]
-    cop[total < min_load_n] = np.nan
+    cop[(total < min_load_n) | (total <= 0.0)] = np.nan
     return cop
 
 
 def multibody_zmp(total_mass_kg: float, com_in_world_m: np.ndarray, linear_momentum_rate_n: np.ndarray,
                   angular_momentum_rate_about_origin_nm: np.ndarray,
-                  gravity_m_s2: float = GRAVITY_M_S2) -> np.ndarray:
+                  gravity_m_s2: float) -> np.ndarray:
     """ZMP on the ground plane z = 0 from the whole-body dynamics (thesis eqs. 4–5, corrected).
 
     Newton–Euler about the world origin with the ground wrench acting at ``p = (p_x, p_y, 0)``
@@ -68,7 +67,7 @@ def multibody_zmp(total_mass_kg: float, com_in_world_m: np.ndarray, linear_momen
     com_in_world_m : (N, 3) CoM in m.
     linear_momentum_rate_n : (N, 3) Ṗ in N.
     angular_momentum_rate_about_origin_nm : (N, 3) L̇ about the world origin in N·m.
-    gravity_m_s2 : g in m/s².
+    gravity_m_s2 : g in m/s² (``SimLog.gravity_m_s2``).
 
     Returns
     -------

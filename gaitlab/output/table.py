@@ -8,6 +8,8 @@ Columns (SI units, the unit is the name's suffix; sides ``l``/``r``):
 - ``cop_<side>_{x,y}_m``, ``normal_force_<side>_n``, ``total_normal_force_n``
 - ``switch_<side>_<heel|met1|met5>_closed`` (bool), ``basograph_<side>``
   (closed switches summed, low-passed; dimensionless 0–3)
+- ``loaded_<side>`` (bool: any sphere of the foot, toe spheres included, above the threshold;
+  the raw mask the phase debounces)
 - ``phase_<side>`` (categorical letters S/H/F/P), ``stride_<side>``, ``gait_cycle_<side>_pct``
 - ``rig_moment_{x,y,z}_nm`` (zero when the trunk is free)
 
@@ -79,6 +81,7 @@ def signals_table(log: SimLog, signals: GaitSignals, *, every_k: int = 1,
         cols[f"basograph_{side}"] = signals.basograph[rows, s]
     letters = np.asarray(PHASE_NAMES)
     for s, side in enumerate(SIDES):
+        cols[f"loaded_{side}"] = signals.foot_loaded[rows, s].astype(bool)
         cols[f"phase_{side}"] = pd.Categorical(letters[signals.phase[rows, s]], categories=list(PHASE_NAMES))
         cols[f"stride_{side}"] = signals.stride_index[rows, s].astype(np.int64)
         cols[f"gait_cycle_{side}_pct"] = signals.gait_cycle_pct[rows, s]
