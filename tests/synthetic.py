@@ -98,6 +98,9 @@ def scripted_gait_log(duration_s: float = 5.2, dt_s: float = 1e-3,
     for i, side in enumerate(SIDES):
         stride_no = np.floor((t - offsets_s[i]) / stride_s + 1e-9)
         into_stance = np.clip((t - offsets_s[i]) - stride_no * stride_s, 0.0, stance_s)
+        # placement by landing order: a foot already in stance at t = 0 (negative offset) took
+        # its first stride before the log, so it counts one stride less
+        stride_no = stride_no - (offsets_s[i] < 0)
         x = (2 * stride_no + i) * step_length_m + slip_m_per_stance * into_stance / stance_s
         y = step_width_m / 2 * (1 if side == "l" else -1)
         xy = foot_sphere_xy(side) + np.array([0.0, y])

@@ -93,3 +93,18 @@ def test_slip_per_stance(slip_m):
         # the points slide slip_m over the 600-sample stance; the last sample's move is after toe off
         np.testing.assert_allclose(slip, 1000 * slip_m * 599 / 600, atol=1e-9)
 
+
+@pytest.mark.parametrize("n_stances", [4, 5])
+def test_step_length_and_width_with_an_odd_number_of_steps(n_stances):
+    """Four stances make three steps (two to the left, one to the right): their mean vector
+    points 1/3 of a width sideways, the strides' mean does not: length and width stay exact."""
+    log, phase = scripted_gait_log(step_length_m=0.3, step_width_m=0.2)
+    cop = np.stack([center_of_pressure(log.sphere_normal_force_n, log.sphere_contact_position_in_world_m,
+                                       log.sphere_mask(s)) for s in "lr"], axis=1)
+    events = [gait.gait_events(phase[:, i]) for i in range(2)]
+    hs = sorted((h, i) for i in range(2) for h in events[i][0])[:n_stances]
+    kept = [np.array([h for h, i in hs if i == side]) for side in range(2)]
+    length, width = gait.step_length_width(cop, kept, [e[1] for e in events])
+    expected_width = 0.2 + _foot_flat_cop_offset("l")[1] - _foot_flat_cop_offset("r")[1]
+    assert length == pytest.approx(0.3, abs=1e-9)
+    assert width == pytest.approx(expected_width, abs=1e-9)

@@ -139,21 +139,28 @@ def stances(heel_strike_idx: np.ndarray, toe_off_idx: np.ndarray) -> np.ndarray:
 
 def step_length_width(cop_in_world_m: np.ndarray, heel_strike_idx: list[np.ndarray],
                       toe_off_idx: list[np.ndarray]) -> tuple[float, float]:
-    """Step length and width, m (medians over the steps), from the feet's mid-stance CoP.
+    """Step length and (full, clinical) step width in m, medians over the steps, from mid-stance CoPs.
 
     Each stance is placed at its foot's CoP at mid-stance (halfway between heel strike
     and toe off, foot flat: the same part of the foot for both feet, unlike the CoP at
     heel strike, which sits under the heel of one foot and the forefoot of the other);
     the stance's mean CoP if that sample is undefined. A step joins consecutive stances
-    of opposite feet; its length is along the mean walking direction (the mean step
-    vector, or +x when the walker does not advance 1 cm per step), its width is the
-    absolute perpendicular distance. Medians, so the short first and last steps of a walk
-    that starts and stops (experiment 1's launch and stop) do not pull the steady value.
+    of opposite feet; its length is along the mean walking direction (the mean stride
+    vector, same foot to same foot, which carries no left-right alternation; the mean step
+    vector without strides; +x when the walker does not advance 1 cm), its width is the
+    absolute perpendicular distance between the two feet: the clinical step width (base of
+    support), about twice the distance of each foot from the line of progression (the
+    half width). Medians, so the short first and last steps of a walk that starts and stops
+    (experiment 1's launch and stop) do not pull the steady value.
 
     Parameters
     ----------
     cop_in_world_m : (N, 2, 2) per-foot CoP [step, side, xy] in m.
     heel_strike_idx, toe_off_idx : per side, event indices.
+
+    Returns
+    -------
+    step_length_m, step_width_m : NaN without a step.
     """
     places = []
     for side in range(len(heel_strike_idx)):
@@ -171,9 +178,15 @@ def step_length_width(cop_in_world_m: np.ndarray, heel_strike_idx: list[np.ndarr
     if not steps:
         return float("nan"), float("nan")
     steps = np.asarray(steps)
-    mean_step = steps.mean(axis=0)
-    norm = np.linalg.norm(mean_step)
-    forward = mean_step / norm if norm > 0.01 else np.array([1.0, 0.0])
+    # the walking direction from the strides (same foot to same foot), which carry no
+    # left-right alternation; the mean step would tilt by ~width / (n·length) for an odd n
+    strides = []
+    for side in range(len(heel_strike_idx)):
+        own = [p[2:] for p in places if p[1] == side]
+        strides += [np.subtract(b, a) for a, b in zip(own[:-1], own[1:])]
+    direction = np.mean(strides, axis=0) if strides else steps.mean(axis=0)
+    norm = np.linalg.norm(direction)
+    forward = direction / norm if norm > 0.01 else np.array([1.0, 0.0])
     lateral = np.array([-forward[1], forward[0]])
     return float(np.median(steps @ forward)), float(np.median(np.abs(steps @ lateral)))
 
