@@ -132,12 +132,15 @@ def execute(experiment: str, spec: BodySpec, sim_def: Simulation, config: dict, 
             extra_metrics: Callable[[SimLog, object], dict] | None = None,
             extra_states: Callable[[SimLog], dict] | None = None,
             extra_figures: Callable[[Path, SimLog, object], list] | None = None,
-            run_dir: RunDir | None = None, skip_s: float = 0.0) -> RunResult:
+            run_dir: RunDir | None = None, skip_s: float = 0.0,
+            stride_window_s: tuple[float, float] | None = None) -> RunResult:
     """Run one simulation into its own run directory and analyse it.
 
     ``extra_metrics(log, signals)`` adds experiment-specific keys; ``extra_states(log)``
     adds state lanes to the recording; ``extra_figures(dir, log, signals)`` more PNGs.
-    ``skip_s`` excludes the run's first seconds from the gait metrics (start transient).
+    ``skip_s`` excludes the run's first seconds from the gait metrics (start transient);
+    ``stride_window_s`` (s from the start) keeps only the strides inside it
+    (:func:`gaitlab.analysis.common_metrics`).
     """
     run = run_dir or RunDir.create(runs_root, experiment, out)
     config = {"experiment": experiment, "gaitlab_version": __version__, "body": _spec_dict(spec), **config}
@@ -159,8 +162,10 @@ def execute(experiment: str, spec: BodySpec, sim_def: Simulation, config: dict, 
             if log.n_filled >= 2:
                 t_an = time.perf_counter()
                 signals = compute_signals(log)
-                metrics.update(common_metrics(log, signals, skip_s=skip_s if log.time_s[-1] > 2 * skip_s else 0.0))
-                metrics["analysis"] = {**signals.params, "skip_s": skip_s}
+                metrics.update(common_metrics(log, signals, skip_s=skip_s if log.time_s[-1] > 2 * skip_s else 0.0,
+                                              stride_window_s=stride_window_s))
+                metrics["analysis"] = {**signals.params, "skip_s": skip_s,
+                                       "stride_window_s": list(stride_window_s) if stride_window_s else None}
                 if extra_metrics is not None:
                     metrics.update(extra_metrics(log, signals))
                 metrics.setdefault("trial", {"source": config.get("trial_source", experiment),
@@ -450,7 +455,7 @@ def experiment_1(*, steps: int = 12, step_length_m: float | None = None, step_pe
                  params: SimParams | None = None, settle_s: float = 0.3, height_m: float = 1.75,
                  mass_kg: float = 75.0) -> RunResult:
     """Experiment 1: a 3D-LIPM (or preview-control) walk through the closed-form IK, free trunk (§3.1)."""
-    from gaitlab.motion.walk import plan_walk
+    from gaitlab.motion.walk import plan_walk, steady_stride_window_s
     params = params or SimParams()
     spec = preset(preset_name, height_m, mass_kg)
     options = {k: v for k, v in (("step_length_m", step_length_m), ("step_period_s", step_period_s)) if v is not None}
@@ -463,7 +468,8 @@ def experiment_1(*, steps: int = 12, step_length_m: float | None = None, step_pe
     return execute("experiment-1", spec, sim_def, config, out=out, runs_root=runs_root,
                    extra_metrics=lambda log, signals: walk_metrics(spec, plan, urdf, log, signals),
                    extra_states=lambda log: _plan_states(plan, log.n_filled),
-                   extra_figures=lambda folder, log, signals: _walk_figures(folder, plan, log, signals))
+                   extra_figures=lambda folder, log, signals: _walk_figures(folder, plan, log, signals),
+                   stride_window_s=steady_stride_window_s(plan))  # launch and stop strides left out
 
 
 def _plan_states(plan, n: int) -> dict:

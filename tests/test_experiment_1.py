@@ -44,3 +44,25 @@ def test_cog_sways_toward_each_support_foot(walk) -> None:
         toward = np.sign(foot_y - between) * (com_y[a:b] - between)
         assert toward.max() > 0.015  # m: the CoG swings over to the support foot's side
         assert toward.mean() > 0.0
+
+
+def test_gait_metrics_leave_out_the_launch_and_stop_strides(walk) -> None:
+    """4 steps (T = 0.55 s): the left foot's one stride from the launch touch-down to the touch-down
+    of the last full step is steady (2 T, half of it in stance: LIPM has no double support); the
+    right foot's only stride ends with the closing step and is left out, and so are the stop's
+    re-loadings. Without the window those strides pull stance and stride time off the plan."""
+    from gaitlab.analysis import common_metrics
+    from gaitlab.model import preset
+    from gaitlab.motion.walk import plan_walk, steady_stride_window_s
+    plan = plan_walk(preset("wilson"), steps=4, dt_s=walk.log.dt_s)
+    window = steady_stride_window_s(plan)
+    m = walk.metrics
+    assert m["analysis"]["stride_window_s"] == pytest.approx(list(window))
+    left, right = m["gait"]["left"], m["gait"]["right"]
+    assert left["strides"] == 1 and right["strides"] == 0 and right["stance_pct"] is None
+    assert left["stride_time_s"] == pytest.approx(2 * 0.55, abs=0.02)  # s: two planned step periods
+    assert left["stance_pct"] == pytest.approx(50.0, abs=2.0)  # %
+    assert m["gait"]["double_support_pct"] < 2.0  # % (none planned)
+    everything = common_metrics(walk.log, walk.signals)["gait"]
+    assert everything["left"]["strides"] > 1 and everything["right"]["strides"] >= 1
+    assert abs(everything["left"]["stride_time_s"] - 1.1) > 0.1  # s: launch and stop strides are shorter

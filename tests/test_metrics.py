@@ -80,6 +80,18 @@ def test_skip_s_drops_the_settling_strides(walk):
         common_metrics(log, sig, skip_s=10.0)
 
 
+def test_stride_window_keeps_only_the_strides_inside_it(walk):
+    """Window 1.5–4.0 s: left strides 2.2→3.2 s (3.2→4.2 ends outside), right 1.7→2.7→3.7 s."""
+    log, _, sig = walk
+    m = common_metrics(log, sig, stride_window_s=(1.5, 4.0))
+    assert m["gait"]["left"]["strides"] == 1 and m["gait"]["right"]["strides"] == 2
+    assert m["gait"]["left"]["stance_pct"] == pytest.approx(60.0)
+    assert m["gait"]["double_support_pct"] == pytest.approx(20.0)
+    assert m["zmp"] == common_metrics(log, sig)["zmp"]  # the window is for the gait parameters only
+    with pytest.raises(InputError, match="stride_window_s"):
+        common_metrics(log, sig, stride_window_s=(3.0, 2.0))
+
+
 def test_nan_becomes_none_without_strides(walk):
     log, _, _ = walk
     short = log.truncated(900)  # one left heel strike, no complete stride

@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
 from gaitlab.errors import InputError
 from gaitlab.model.body import SIDES, BodySpec, preset
 from gaitlab.motion.ik import foot_pose, sole_from_ankle
-from gaitlab.motion.walk import DEFAULT_SUPPORT_POINT_FORWARD_M, ik_fk_max_error_m, plan_walk
+from gaitlab.motion.walk import DEFAULT_SUPPORT_POINT_FORWARD_M, ik_fk_max_error_m, plan_walk, steady_stride_window_s
 
 SPEC = BodySpec(name="wilson")
 APEX = 0.05
@@ -114,3 +116,19 @@ def test_support_point_offset_moves_only_the_com() -> None:
     assert np.allclose(b.com_plan_in_world_m - a.com_plan_in_world_m, [0.03, 0.0, 0.0], atol=1e-12)
     with pytest.raises(InputError, match="support_point_forward_m"):
         plan_walk(SPEC, steps=3, support_point_forward_m=0.5)
+
+
+def test_steady_window_runs_from_the_launch_touch_down_to_the_last_full_step(plan) -> None:
+    """5 steps: swing 0 is the launch step, swing 4 the closing one; the window ends a quarter
+    step period after the touch-down of swing 3 and starts a quarter before that of swing 0."""
+    period = plan.parameters["step_period_s"]
+    start, end = steady_stride_window_s(plan)
+    assert len(plan.swings) == 5
+    assert start == pytest.approx(plan.swings[0].end_s - period / 4, abs=2e-3)  # s, one sample
+    assert end == pytest.approx(plan.swings[3].end_s + period / 4, abs=2e-3)
+    # the closing step's touch-down (the end of the stop stride) lies outside, by more than the margin
+    assert plan.swings[4].end_s > end + 0.2 * period
+    # a stride of the left foot from the launch touch-down to its next one lies inside
+    assert plan.swings[0].side == plan.swings[2].side and start < plan.swings[0].end_s < plan.swings[2].end_s < end
+    with pytest.raises(InputError, match="single-support"):
+        steady_stride_window_s(replace(plan, phase=np.full(len(plan.phase), "double", dtype=object)))

@@ -141,14 +141,19 @@ def _nanmax_abs(x: np.ndarray) -> float:
     return float(x.max()) if len(x) else float("nan")
 
 
-def common_metrics(log: SimLog, signals: GaitSignals, skip_s: float = 0.0) -> dict:
+def common_metrics(log: SimLog, signals: GaitSignals, skip_s: float = 0.0,
+                   stride_window_s: tuple[float, float] | None = None) -> dict:
     """The common ``metrics.json`` keys (gait, zmp, cog, torque, slip, rig) of a run.
 
     ``torque`` maps each joint name to its peak absolute torque in N·m.
 
     Steps before ``time_s[0] + skip_s`` (settling) are excluded; gait parameters use the
-    strides and stances that start after it. ZMP lateral RMS is about its mean; CoM lateral
-    RMS is about its linear trend (the trend is the drift, reported per stride).
+    strides and stances that start after it. ``stride_window_s = (start, end)``, in s from
+    ``time_s[0]`` like ``skip_s``, narrows the gait parameters (strides, stances, steps,
+    slip) further to the strides and stances that start at or after ``start`` and end at or
+    before ``end`` (experiment 1: the planned steady steps, without launch and stop). ZMP
+    lateral RMS is about its mean; CoM lateral RMS is about its linear trend (the trend is
+    the drift, reported per stride).
 
     ``gait`` holds, per side, ``stance_pct``/``swing_pct`` (from the debounced phases),
     ``loaded_stance_pct`` (from the raw loaded mask, any sphere above the threshold, over the
@@ -164,8 +169,15 @@ def common_metrics(log: SimLog, signals: GaitSignals, skip_s: float = 0.0) -> di
     i0 = int(np.searchsorted(t, t[0] + skip_s - 1e-6 * log.dt_s)) if skip_s >= 0 else -1
     if not 0 <= i0 < len(t) - 1:
         raise InputError(f"skip_s={skip_s}: must be >= 0 and shorter than the run ({t[-1] - t[0]:.3f} s)")
-    hs = [h[h >= i0] for h in signals.heel_strike_idx]
-    to = [x[x >= i0] for x in signals.toe_off_idx]
+    g0, g1 = i0, len(t)  # gait events kept: g0 <= index < g1
+    if stride_window_s is not None:
+        start_s, end_s = (float(x) for x in stride_window_s)
+        if not (np.isfinite(start_s) and np.isfinite(end_s) and 0.0 <= start_s < end_s):
+            raise InputError(f"stride_window_s={stride_window_s!r}: give (start, end) s with 0 <= start < end")
+        g0 = max(i0, int(np.searchsorted(t, t[0] + start_s - 1e-6 * log.dt_s)))
+        g1 = int(np.searchsorted(t, t[0] + end_s + 1e-6 * log.dt_s, side="right"))
+    hs = [h[(h >= g0) & (h < g1)] for h in signals.heel_strike_idx]
+    to = [x[(x >= g0) & (x < g1)] for x in signals.toe_off_idx]
 
     sides = {}
     for i, name in enumerate(("left", "right")):

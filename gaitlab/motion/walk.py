@@ -237,3 +237,34 @@ def ik_fk_max_error_m(spec: BodySpec, plan: WalkPlan) -> float:
         sole = sole_from_ankle(spec, ankle, rotation)
         worst = max(worst, float(np.max(np.linalg.norm(sole - plan.foot_position_in_world_m[:, k], axis=-1))))
     return worst
+
+
+#: Widening of :func:`steady_stride_window_s` on each side, as a fraction of the step period:
+#: room for touch-downs measured a few ms off the plan, and less than the half step by which
+#: the closing stride outlasts the last full step.
+STEADY_WINDOW_MARGIN_STEPS = 0.25
+
+
+def steady_stride_window_s(plan: WalkPlan, margin_steps: float = STEADY_WINDOW_MARGIN_STEPS) -> tuple[float, float]:
+    """The planned steady walk, (start, end) in s from the plan's first sample.
+
+    The single-support phases of ``plan.phase`` (``single_left``/``single_right``) are the
+    steps; the first (the launch half step) and the last (the closing step beside the last
+    support foot) are not steady. The window runs from the touch-down that ends the launch
+    step (the end of the first single-support phase) to the touch-down that ends the last
+    full step (the end of the penultimate one), widened by ``margin_steps`` step periods on
+    each side. Strides inside it are the steady ones; the stand, weight shift, launch,
+    closing step, stop and hold are outside.
+
+    Raises
+    ------
+    InputError : a plan with fewer than three single-support phases.
+    """
+    phase = np.asarray(plan.phase).astype(str)
+    starts = np.flatnonzero(np.r_[True, phase[1:] != phase[:-1]])
+    ends = np.r_[starts[1:], len(phase)][np.char.startswith(phase[starts], "single_")]
+    if len(ends) < 3:
+        raise InputError(f"walk plan: {len(ends)} single-support phases; a steady window needs at least 3 steps")
+    dt = float(plan.time_s[1] - plan.time_s[0])
+    margin = margin_steps * float(plan.parameters["step_period_s"])
+    return max(0.0, float(ends[0] * dt - margin)), float(ends[-2] * dt + margin)
