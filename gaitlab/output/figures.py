@@ -137,7 +137,8 @@ def _phase_bands(ax, t: np.ndarray, phase: np.ndarray, y0: float, height: float)
 
 
 def foot_switches(log: SimLog, signals: GaitSignals, path: Path | str) -> Path:
-    """Basograph of each foot (closed switches summed and low-passed) over its phase bands."""
+    """Basograph of each foot (closed switches summed and low-passed) over its phase bands and
+    its raw loaded mask (any sphere, toe spheres included, above the threshold)."""
     n = _n(log)
     t, r = log.time_s[:n], _rows(n)
     with mpl.rc_context(_STYLE):
@@ -145,6 +146,9 @@ def foot_switches(log: SimLog, signals: GaitSignals, path: Path | str) -> Path:
         axes = fig.subplots(2, 1, sharex=True)
         for s, (ax, side) in enumerate(zip(axes, SIDES)):
             _phase_bands(ax, t, signals.phase[:n, s], -0.45, 0.3)
+            loaded = [(t[a], t[b - 1] - t[a] + (t[1] - t[0] if n > 1 else 0.0))
+                      for a, b, c in _runs(signals.foot_loaded[:n, s].astype(int)) if c]
+            ax.broken_barh(loaded, (-0.13, 0.06), facecolors="0.15", lw=0, label="loaded (any sphere)")
             ax.step(t[r], signals.switch_closed[r, s].sum(axis=1), where="post", color="0.6", lw=0.8,
                     label="closed switches")
             ax.plot(t[r], signals.basograph[r, s], color=SIDE_COLOR[side], label="basograph (low-passed)")
