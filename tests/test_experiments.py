@@ -46,14 +46,29 @@ def test_each_foot_goes_heel_flat_pushoff_swing(runs):
 
 
 def test_replay_timing_agrees_with_the_clips_own_contacts(runs):
-    """Stance and double support within 5 percentage points of the clip's foot-height timing."""
+    """Stance and double support within 2 percentage points of the clip's foot-height timing
+    (52 / 52 / 4.7 %): the toe push-off is stance, so the feet overlap as in the clip."""
     clip = clip_contact_timing()
     gait = runs[0].metrics["gait"]
-    assert abs(gait["left"]["stance_pct"] - clip["left_stance_pct"]) < 5.0
-    assert abs(gait["right"]["stance_pct"] - clip["right_stance_pct"]) < 5.0
-    assert abs(gait["double_support_pct"] - clip["double_support_pct"]) < 5.0
+    assert abs(gait["left"]["stance_pct"] - clip["left_stance_pct"]) < 2.0
+    assert abs(gait["right"]["stance_pct"] - clip["right_stance_pct"]) < 2.0
+    assert abs(gait["double_support_pct"] - clip["double_support_pct"]) < 2.0
+    assert gait["double_support_pct"] > 2.0  # % (the switch-only phases read 0 here)
     # the clip's cadence: 2 steps per 1.2666 s cycle
     assert gait["cadence_steps_per_min"] == pytest.approx(120 / 1.2666, rel=0.02)
+
+
+def test_phases_agree_with_the_loaded_masks(runs):
+    """Phase-derived stance and double support against the raw per-foot loaded masks (any sphere
+    above the threshold) over the same strides, in percentage points. The locked replay agrees
+    to 1 point; the free one has a 16-18 ms flight 43 ms after each landing (the clip's landing
+    foot snaps toward the midline), inside the stance for the phases (a gap shorter than the
+    30 ms contact debounce) and outside it for the raw mask: 1.3 points of stance."""
+    for run, stance_tol in zip(runs, (1.5, 1.0)):
+        gait = run.metrics["gait"]
+        for side in ("left", "right"):
+            assert abs(gait[side]["stance_pct"] - gait[side]["loaded_stance_pct"]) < stance_tol, (run.run_dir, side)
+        assert abs(gait["double_support_pct"] - gait["loaded_double_support_pct"]) < 1.0
 
 
 def test_locking_the_frontal_and_transverse_joints_steadies_the_cog(runs):
