@@ -295,8 +295,8 @@ def foot_phase(region_loaded: np.ndarray, dt_s: float, debounce_ms: float = DEBO
     2. inside each debounced loaded run only, the sub-phase H/F/P of :func:`raw_phase`:
        samples of the run with nothing loaded (a gap shorter than the debounce) take the
        sub-phase of the loaded sample before them (after them at the run's start), then the
-       sub-phases are debounced within the run (:func:`debounce_within`, ``debounce_ms``). S never appears
-       inside a loaded run and no loaded sample outside the stance runs is kept.
+       sub-phases are debounced within the run (:func:`debounce_within`, ``debounce_ms``).
+       S never appears inside a loaded run and no loaded sample outside the stance runs is kept.
 
     Parameters
     ----------
@@ -318,6 +318,7 @@ def foot_phase(region_loaded: np.ndarray, dt_s: float, debounce_ms: float = DEBO
         stance = debounce_contact(loaded[:, i], contact_steps)
         run = np.cumsum(np.r_[True, stance[1:] != stance[:-1]])
         sub = pd.Series(np.where(raw[:, i] == PHASE_S, np.nan, raw[:, i])).groupby(run)
-        filled = sub.ffill().fillna(sub.bfill()).fillna(PHASE_F).to_numpy().astype(int)
+        filled = sub.ffill().fillna(sub.bfill())  # every stance run holds loaded samples
+        filled = filled.fillna(PHASE_S).to_numpy().astype(int)  # the swing runs (not used)
         phase[stance, i] = debounce_within(filled[stance], run[stance], min_steps)
     return phase
