@@ -77,16 +77,12 @@ def side_parameters(phase: np.ndarray, heel_strike_idx: np.ndarray, dt_s: float)
     """
     phase = np.asarray(phase)
     hs = np.asarray(heel_strike_idx, int)
-    stance, seen = [], []
-    for start, end in zip(hs[:-1], hs[1:]):
-        stride = phase[start:end]
-        stance.append(100.0 * np.mean(stride != PHASE_S))
-        seen.append(_phase_string(stride))
+    seen = [_phase_string(phase[start:end]) for start, end in zip(hs[:-1], hs[1:])]
     n = len(seen)
-    stance_pct = float(np.mean(stance)) if n else float("nan")
+    stance = stance_pct(phase != PHASE_S, hs)
     return {
-        "stance_pct": stance_pct,
-        "swing_pct": 100.0 - stance_pct,
+        "stance_pct": stance,
+        "swing_pct": 100.0 - stance,
         "strides": n,
         "stride_time_s": float(np.mean(np.diff(hs)) * dt_s) if n else float("nan"),
         "phases_seen": seen,
@@ -94,13 +90,35 @@ def side_parameters(phase: np.ndarray, heel_strike_idx: np.ndarray, dt_s: float)
     }
 
 
-def double_support_pct(phase: np.ndarray, heel_strike_idx: list[np.ndarray]) -> float:
-    """Percent of time both feet are loaded, over complete strides.
+def stance_pct(stance: np.ndarray, heel_strike_idx: np.ndarray) -> float:
+    """Percent of each complete stride spent in stance, averaged over the strides.
+
+    Parameters
+    ----------
+    stance : (N,) bool, the foot in stance (``phase != PHASE_S``, or a raw loaded mask).
+    heel_strike_idx : heel strikes delimiting the strides.
+
+    Returns
+    -------
+    Mean stance percentage over the strides; NaN without a complete stride.
+    """
+    stance = np.asarray(stance, bool)
+    hs = np.asarray(heel_strike_idx, int)
+    per_stride = [100.0 * np.mean(stance[a:b]) for a, b in zip(hs[:-1], hs[1:])]
+    return float(np.mean(per_stride)) if per_stride else float("nan")
+
+
+def double_support_pct(stance: np.ndarray, heel_strike_idx: list[np.ndarray]) -> float:
+    """Percent of time both feet are in stance, over complete strides.
 
     Computed within each foot's complete strides and averaged over the feet that have any.
-    ``phase`` is (N, 2).
+
+    Parameters
+    ----------
+    stance : (N, 2) bool per foot (``phase != PHASE_S``, or the raw loaded masks).
+    heel_strike_idx : per side, the heel strikes delimiting the strides.
     """
-    both = np.all(np.asarray(phase) != PHASE_S, axis=1)
+    both = np.all(np.asarray(stance, bool), axis=1)
     per_side = [100.0 * np.mean(both[hs[0]:hs[-1]]) for hs in heel_strike_idx if len(hs) >= 2]
     return float(np.mean(per_side)) if per_side else float("nan")
 
@@ -121,21 +139,28 @@ def stances(heel_strike_idx: np.ndarray, toe_off_idx: np.ndarray) -> np.ndarray:
 
 def step_length_width(cop_in_world_m: np.ndarray, heel_strike_idx: list[np.ndarray],
                       toe_off_idx: list[np.ndarray]) -> tuple[float, float]:
-    """Step length and width, m (medians over the steps), from the feet's mid-stance CoP.
+    """Step length and (full, clinical) step width in m, medians over the steps, from mid-stance CoPs.
 
     Each stance is placed at its foot's CoP at mid-stance (halfway between heel strike
     and toe off, foot flat: the same part of the foot for both feet, unlike the CoP at
     heel strike, which sits under the heel of one foot and the forefoot of the other);
     the stance's mean CoP if that sample is undefined. A step joins consecutive stances
-    of opposite feet; its length is along the mean walking direction (the mean step
-    vector, or +x when the walker does not advance 1 cm per step), its width is the
-    absolute perpendicular distance. Medians, so the short first and last steps of a walk
-    that starts and stops (experiment 1's launch and stop) do not pull the steady value.
+    of opposite feet; its length is along the mean walking direction (the mean stride
+    vector, same foot to same foot, which carries no left-right alternation; the mean step
+    vector without strides; +x when the walker does not advance 1 cm), its width is the
+    absolute perpendicular distance between the two feet: the clinical step width (base of
+    support), about twice the distance of each foot from the line of progression (the
+    half width). Medians, so the short first and last steps of a walk that starts and stops
+    (experiment 1's launch and stop) do not pull the steady value.
 
     Parameters
     ----------
     cop_in_world_m : (N, 2, 2) per-foot CoP [step, side, xy] in m.
     heel_strike_idx, toe_off_idx : per side, event indices.
+
+    Returns
+    -------
+    step_length_m, step_width_m : NaN without a step.
     """
     places = []
     for side in range(len(heel_strike_idx)):
@@ -153,9 +178,15 @@ def step_length_width(cop_in_world_m: np.ndarray, heel_strike_idx: list[np.ndarr
     if not steps:
         return float("nan"), float("nan")
     steps = np.asarray(steps)
-    mean_step = steps.mean(axis=0)
-    norm = np.linalg.norm(mean_step)
-    forward = mean_step / norm if norm > 0.01 else np.array([1.0, 0.0])
+    # the walking direction from the strides (same foot to same foot), which carry no
+    # left-right alternation; the mean step would tilt by ~width / (n·length) for an odd n
+    strides = []
+    for side in range(len(heel_strike_idx)):
+        own = [p[2:] for p in places if p[1] == side]
+        strides += [np.subtract(b, a) for a, b in zip(own[:-1], own[1:])]
+    direction = np.mean(strides, axis=0) if strides else steps.mean(axis=0)
+    norm = np.linalg.norm(direction)
+    forward = direction / norm if norm > 0.01 else np.array([1.0, 0.0])
     lateral = np.array([-forward[1], forward[0]])
     return float(np.median(steps @ forward)), float(np.median(np.abs(steps @ lateral)))
 
