@@ -84,9 +84,13 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--keep-constant", action="store_true",
                    help="replay joint columns that never move (locked coordinates, e.g. a subtalar at 15 deg) "
                         "as given instead of taking them as 0")
-    g.add_argument("--retarget", choices=("none", "stance"), default="none",
-                   help="experiment 2: 'stance' retargets the trial through the closed-form IK so each stance "
-                        "foot holds still (beyond the thesis; experimental: cuts slip, loses the heel strike)")
+    g.add_argument("--retarget", choices=("stance", "none"), default="stance",
+                   help="stance (default): retarget the trial onto Wilson (stance feet planted, heel strike and "
+                        "push-off kept, a smooth balanced trunk path, angles kept close to the source's); none: "
+                        "the source angles as they are (the thesis's replay: the feet skate)")
+    g.add_argument("--servo", choices=("impedance", "motor"), default="impedance",
+                   help="impedance (default): joint impedance with inverse-dynamics feed-forward and trunk "
+                        "feedback; motor: PyBullet's stiff position motor (the thesis's practically rigid joints)")
     g.add_argument("--lock", default=",".join(("hip_roll", "hip_yaw", "ankle_roll")), metavar="JOINTS",
                    help="experiment 3: comma-separated joints held at zero on both legs "
                         "(default hip_roll,hip_yaw,ankle_roll)")
@@ -136,6 +140,8 @@ def main(argv: list[str] | None = None) -> int:
 
 def _finish(result) -> int:
     status = result.status
+    for warning in (result.metrics.get("quality") or {}).get("warnings", []):
+        sys.stderr.write(f"gaitlab: warning: {warning}\n")
     if status != "ok":
         reason = result.metrics.get("stopped", {}).get("reason", "")
         sys.stderr.write(f"gaitlab: run ended with status {status}{': ' + reason if reason else ''}\n")
@@ -172,8 +178,10 @@ def _dispatch(args) -> int:
                           pelvis_compensation={"auto": None, "on": True, "off": False}[args.pelvis_compensation],
                           knee_sign=args.knee_sign, keep_constant=args.keep_constant, preset_name=args.preset,
                           out=args.out, **subject)
-            if args.retarget != "none":
-                replay["retarget"] = args.retarget
+            replay["retarget"] = args.retarget
+            if args.servo != "impedance":
+                from gaitlab.sim import SimParams
+                replay["params"] = SimParams(servo=args.servo)
             if args.number == 2:
                 result = experiments.experiment_2(**replay)
             else:

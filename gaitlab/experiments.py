@@ -147,7 +147,9 @@ def execute(experiment: str, spec: BodySpec, sim_def: Simulation, config: dict, 
             extra_states: Callable[[SimLog], dict] | None = None,
             extra_figures: Callable[[Path, SimLog, object], list] | None = None,
             run_dir: RunDir | None = None, skip_s: float = 0.0,
-            stride_window_s: tuple[float, float] | None = None) -> RunResult:
+            stride_window_s: tuple[float, float] | None = None,
+            extra_columns: Callable[[SimLog], dict] | None = None, params: SimParams | None = None,
+            trunk_plan_m: np.ndarray | None = None) -> RunResult:
     """Run one simulation into its own run directory and analyse it.
 
     ``extra_metrics(log, signals)`` adds experiment-specific keys; ``extra_states(log)``
@@ -182,9 +184,11 @@ def execute(experiment: str, spec: BodySpec, sim_def: Simulation, config: dict, 
                                        "stride_window_s": list(stride_window_s) if stride_window_s else None}
                 if extra_metrics is not None:
                     metrics.update(extra_metrics(log, signals))
+                metrics["quality"] = _quality(log, signals, params or SimParams(), trunk_plan_m)
                 metrics.setdefault("trial", {"source": config.get("trial_source", experiment),
                                              "duration_s": len(sim_def.q_target_rad) * log.dt_s})
-                write_signals_table(run.path("signals.parquet"), log, signals)
+                extra = extra_columns(log) if extra_columns is not None else None
+                write_signals_table(run.path("signals.parquet"), log, signals, extra=extra)
                 states = extra_states(log) if extra_states is not None else None
                 write_recording(run.path("recording.rrd"), log, signals, spec, name=f"{experiment} {run.run_id}",
                                 extra_states=states)
@@ -213,6 +217,20 @@ def execute(experiment: str, spec: BodySpec, sim_def: Simulation, config: dict, 
     return RunResult(run.root, status, metrics, log, signals)
 
 
+def _quality(log: SimLog, signals, params: SimParams, trunk_plan_m: np.ndarray | None) -> dict:
+    """The run's quality block (:mod:`gaitlab.analysis.quality`), after the start transient."""
+    from gaitlab.analysis.quality import quality
+    from gaitlab.sim import torque_limits_nm
+    n = log.n_filled
+    trunk_error = None
+    if trunk_plan_m is not None:
+        trunk_error = log.link_frame_position_in_world_m[:n, 0] - trunk_plan_m[:n]
+    return quality(dt_s=log.dt_s, torque_nm=log.torque_nm[:n, :12], torque_limit_nm=torque_limits_nm(params),
+                   foot_force_n=signals.foot_normal_force_n[:n], body_mass_kg=log.total_mass_kg,
+                   gravity_m_s2=log.gravity_m_s2, rig_moment_nm=log.rig_moment_nm[:n] if log.rig else None,
+                   trunk_error_m=trunk_error)
+
+
 def _spec_dict(spec: BodySpec) -> dict:
     from dataclasses import asdict
     return asdict(spec)
@@ -231,17 +249,36 @@ def _phase_summary(signals, index: int) -> dict:
 def stand(*, duration_s: float = 3.0, preset_name: str = "wilson", out: Path | None = None,
           runs_root: Path = RUNS_ROOT, params: SimParams | None = None, height_m: float = 1.75,
           mass_kg: float = 75.0) -> RunResult:
-    """The standing check: the free biped standing still in its quiet-stance posture."""
+    """The standing check: the free biped standing still in its quiet-stance posture.
+
+    A static check of the contact model (Σ N = m g, ZMP over the CoM, the lever rule): by
+    default on the thesis's stiff position motor (``SimParams(servo="motor")``). The
+    impedance servo holds a rig-held body (its feed-forward and trunk feedback keep the
+    trunk on its path while the rig holds its orientation); a free trunk on joint impedance
+    alone would need a balance controller for its orientation (measured: it buckles).
+    """
     if not (math.isfinite(duration_s) and 1.0 <= duration_s <= 600.0):
         raise InputError(f"--duration {duration_s}: give 1 to 600 s (the analysis uses the last 0.5 s)")
     spec = preset(preset_name, height_m, mass_kg)
-    params = params or SimParams()
+    params = params or SimParams(servo="motor")
     urdf = urdf_for(spec, rig=False)
     with Simulator(spec, urdf, rig=False, params=params) as probe:
         q0 = probe.quiet_stance_posture()
+        trunk0 = probe.trunk_origin_in_world_m()
     n = int(round(duration_s / params.dt_s))
+    tau_ff = feedback = None
+    if params.servo == "impedance":  # the impedance servo holds the posture with its static inverse dynamics
+        from gaitlab.model.dynamics import BodyModel
+        from gaitlab.motion.feedforward import standing_feedforward
+        tau0, _, jacobian_t = standing_feedforward(BodyModel(urdf, rig=False), spec, q0, trunk0, params.gravity_m_s2)
+        tau_ff = np.tile(tau0, (n, 1))
+        trunk_com = trunk0 + np.array([0.0, 0.0, spec.trunk_com_height_m])
+        feedback = TrunkFeedback(np.tile(trunk_com, (n, 1)), np.zeros((n, 3)), np.tile(jacobian_t, (n, 1, 1)),
+                                 np.asarray(params.trunk_stiffness_n_m, float),
+                                 np.asarray(params.trunk_damping_n_s_m, float))
     sim_def = Simulation(lambda: Simulator(spec, urdf, rig=False, params=params), np.tile(q0, (n, 1)),
-                         np.zeros((n, 12)), q0, settle_s=0.0, clearance_m=0.0)
+                         np.zeros((n, 12)), q0, settle_s=0.0, clearance_m=0.0, tau_ff_nm=tau_ff,
+                         trunk_feedback=feedback)
 
     def stand_metrics(log: SimLog, signals) -> dict:
         last = slice(max(0, log.n_filled - int(0.5 / log.dt_s)), log.n_filled)
@@ -323,34 +360,68 @@ def _clip_to_limits(q: np.ndarray, time_s: np.ndarray | None = None, source: str
     return np.clip(q, lo, hi), report
 
 
+#: Retarget modes of a replay: ``stance`` (default; :func:`gaitlab.motion.retarget.retarget`) or
+#: ``none`` (the source angles as they are: the thesis's replay).
+RETARGET_MODES = ("stance", "none")
+
+
+def _plan_replay(replay, spec, lock, retarget: str, params: SimParams, urdf: Path):
+    """The plan of a replay (retargeted or not), its feed-forward and the joint targets with the locks."""
+    from gaitlab.model.dynamics import BodyModel
+    from gaitlab.motion.feedforward import feedforward, planned_com
+    from gaitlab.motion.retarget import SAGITTAL_LOCKS, RetargetParams, retarget as retarget_trial, source_plan
+    model = BodyModel(urdf, rig=True)
+    rparams = RetargetParams(contact_stiffness_n_m=params.contact_stiffness_n_m,
+                             toe_stiffness_nm_rad=params.toe_stiffness_nm_rad, gravity_m_s2=params.gravity_m_s2)
+    sagittal = bool(lock) and set(lock) == set(SAGITTAL_LOCKS)
+    if retarget == "stance":
+        plan = retarget_trial(replay, spec, model.body_mass_kg,
+                              lambda q, toe, trunk: planned_com(model, q, toe, trunk), params=rparams,
+                              sagittal=sagittal)
+    else:
+        plan = source_plan(replay, spec, params=rparams)
+    locked = [f"{s}_{j}" for s in ("l", "r") for j in lock]
+    if locked and not sagittal:  # the plan's feet were not made for these locks: zero them afterwards
+        from dataclasses import replace
+        q = plan.q_rad.copy()
+        q[:, [ACTUATED_JOINTS.index(j) for j in locked]] = 0.0
+        plan = replace(plan, q_rad=q, report={**plan.report, "locks_applied_after_planning": locked})
+    ff = feedforward(plan, spec, model, contact_stiffness_n_m=params.contact_stiffness_n_m,
+                     toe_stiffness_nm_rad=params.toe_stiffness_nm_rad, gravity_m_s2=params.gravity_m_s2)
+    return plan, ff, model, locked
+
+
 def _replay(experiment: str, lock: tuple[str, ...], *, trial_path=None, strides=None, duration_s=None,
             allow_missing=False, lowpass_hz=None, pelvis_compensation=None, knee_sign="auto",
             keep_constant=False, preset_name="wilson",
             out=None, runs_root=RUNS_ROOT, params: SimParams | None = None, run_dir: RunDir | None = None,
-            settle_s: float = 1.0, retarget: str | None = None, height_m: float = 1.75,
+            settle_s: float = 1.0, retarget: str | None = "stance", height_m: float = 1.75,
             mass_kg: float = 75.0) -> RunResult:
     params = params or SimParams()
     spec = preset(preset_name, height_m, mass_kg)
-    if retarget not in (None, "stance"):
-        raise InputError(f"--retarget {retarget!r}: choose none or stance")
-    if retarget and lock:
-        raise InputError("--retarget stance does not combine with locked joints yet (locking after the "
-                         "retarget undoes its planted feet): use it with experiment 2")
+    retarget = retarget or "none"
+    if retarget not in RETARGET_MODES:
+        raise InputError(f"--retarget {retarget!r}: choose one of {', '.join(RETARGET_MODES)}")
     trial, replay = _load_replay_trial(trial_path, strides, duration_s, allow_missing, lowpass_hz,
                                        pelvis_compensation, params.dt_s, knee_sign=knee_sign,
                                        keep_constant=keep_constant)
-    if retarget == "stance":
-        from gaitlab.motion.retarget import stance_retarget
-        replay = stance_retarget(replay, spec)
-    q, qd = replay.angles_rad.copy(), replay.velocities_rad_s.copy()
-    locked = [f"{s}_{j}" for s in ("l", "r") for j in lock]
-    for name in locked:
-        q[:, ACTUATED_JOINTS.index(name)] = 0.0
-        qd[:, ACTUATED_JOINTS.index(name)] = 0.0
-    q, clipped = _clip_to_limits(q, replay.time_s, trial.source)
     urdf = urdf_for(spec, rig=True)
+    plan, ff, model, locked = _plan_replay(replay, spec, lock, retarget, params, urdf)
+    q, clipped = _clip_to_limits(plan.q_rad, replay.time_s, trial.source)
+    qd = ff.qd_rad_s.copy()
+    if locked:
+        qd[:, [ACTUATED_JOINTS.index(j) for j in locked]] = 0.0
+    impedance = params.servo == "impedance"
+    feedback = None
+    if impedance and np.any(np.asarray(params.trunk_stiffness_n_m) > 0):
+        feedback = TrunkFeedback(ff.trunk_com_in_world_m, ff.trunk_com_velocity_in_world_m_s,
+                                 ff.trunk_force_jacobian_t, np.asarray(params.trunk_stiffness_n_m, float),
+                                 np.asarray(params.trunk_damping_n_s_m, float))
     sim_def = Simulation(lambda: Simulator(spec, urdf, rig=True, params=params), q, qd, q[0], settle_s=settle_s,
-                         clearance_m=0.01)
+                         tau_ff_nm=ff.tau_nm if impedance else None, trunk_feedback=feedback,
+                         trunk_start_m=plan.trunk_position_in_world_m[0],
+                         trunk_velocity_start_m_s=ff.trunk_velocity_in_world_m_s[0])
+    time_offset_s = float(trial.meta.get("time_offset_s", 0.0))
     config = {"trial": {"source": trial.source, "path": str(trial_path) if trial_path else None,
                         "strides": strides, "duration_s": duration_s, "allow_missing": allow_missing,
                         "lowpass_hz": lowpass_hz, "keep_constant": keep_constant,
@@ -365,21 +436,50 @@ def _replay(experiment: str, lock: tuple[str, ...], *, trial_path=None, strides=
                                       "source": trial.meta.get("knee_angle_sign_source"),
                                       "note": trial.meta.get("knee_angle_sign_note")},
                         "retarget": retarget, "meta": _json_meta(trial.meta)},
-              "locked_joints": locked, "sim": params.to_dict(), "urdf": str(urdf)}
+              "retarget": _json_meta(plan.report.get("params", {})) or None,
+              "servo": params.servo, "locked_joints": locked, "sim": params.to_dict(), "urdf": str(urdf)}
 
     def replay_metrics(log: SimLog, signals) -> dict:
+        n = log.n_filled
+        plan_force = ff.foot_force_in_world_n[:n, :, 2]
+        sim_force = signals.foot_normal_force_n[:n]
+        trunk = log.link_frame_position_in_world_m[:n, 0]
+        tracking = {
+            "vgrf_correlation_with_plan": [_corr(sim_force[:, i], plan_force[:, i]) for i in range(2)],
+            "trunk_rms_m": np.sqrt(np.mean((trunk - plan.trunk_position_in_world_m[:n]) ** 2, axis=0)).tolist(),
+            "joint_rms_deg": {j: float(np.degrees(np.sqrt(np.mean((log.q_rad[:n, c] - q[:n, c]) ** 2))))
+                              for c, j in enumerate(ACTUATED_JOINTS)},
+            "plan_peak_vertical_force_bw": float(ff.foot_force_in_world_n[:, :, 2].sum(axis=1).max()
+                                                 / (model.body_mass_kg * params.gravity_m_s2)),
+            "plan_rig_force_rms_n": np.sqrt(np.mean(ff.rig_force_n ** 2, axis=0)).tolist(),
+            "feedforward_peak_abs_nm": dict(zip(ACTUATED_JOINTS, np.abs(ff.tau_nm).max(axis=0).tolist())),
+        }
         return {"trial": {"source": trial.source, "duration_s": replay.duration_s, "cyclic": trial.cyclic,
+                          "time_offset_s": time_offset_s,
                           "pelvis_compensation": trial.meta.get("pelvis_compensation"),
                           "knee_angle_sign": trial.meta.get("knee_angle_sign"),
                           "filled_with_zeros": trial.meta.get("filled_with_zeros", []),
                           "constant_columns_zeroed": trial.meta.get("constant_columns_zeroed", {}),
                           "warnings": trial.meta.get("warnings", []),
-                          "fraction_clipped_to_joint_limits": clipped,
-                          "retarget": _json_meta(replay.meta.get("stance_retarget") or {}) or None},
-                "constraints": {"locked_joints": locked}}
+                          "fraction_clipped_to_joint_limits": clipped},
+                "retarget": _json_meta({k: v for k, v in plan.report.items() if k != "params"}),
+                "plan_tracking": tracking,
+                "servo": params.servo, "constraints": {"locked_joints": locked}}
+
+    def columns(log: SimLog) -> dict:
+        log.meta["trial_time_offset_s"] = time_offset_s
+        return {f"plan_normal_force_{s}_n": ff.foot_force_in_world_n[:, k, 2] for k, s in enumerate(("l", "r"))}
 
     return execute(experiment, spec, sim_def, config, out=out, runs_root=runs_root, extra_metrics=replay_metrics,
-                   run_dir=run_dir, skip_s=REPLAY_SKIP_S)
+                   run_dir=run_dir, skip_s=REPLAY_SKIP_S, extra_columns=columns, params=params,
+                   trunk_plan_m=plan.trunk_position_in_world_m if feedback is not None else None)
+
+
+def _corr(a: np.ndarray, b: np.ndarray) -> float | None:
+    ok = np.isfinite(a) & np.isfinite(b)
+    if ok.sum() < 3 or np.std(a[ok]) == 0 or np.std(b[ok]) == 0:
+        return None
+    return float(np.corrcoef(a[ok], b[ok])[0, 1])
 
 
 def _json_meta(meta: dict) -> dict:
@@ -487,7 +587,7 @@ def experiment_1(*, steps: int = 12, step_length_m: float | None = None, step_pe
                  mass_kg: float = 75.0) -> RunResult:
     """Experiment 1: a 3D-LIPM (or preview-control) walk through the closed-form IK, free trunk (§3.1)."""
     from gaitlab.motion.walk import plan_walk, steady_stride_window_s
-    params = params or SimParams()
+    params = params or SimParams(servo="motor")  # the walk has no feed-forward yet: the thesis's stiff motor
     spec = preset(preset_name, height_m, mass_kg)
     options = {k: v for k, v in (("step_length_m", step_length_m), ("step_period_s", step_period_s)) if v is not None}
     plan = plan_walk(spec, pattern=pattern, steps=steps, dt_s=params.dt_s, **options)

@@ -77,17 +77,25 @@ class SimParams:
     """Simulation parameters (SI units).
 
     Contact: friction is PyBullet's single Coulomb coefficient (the thesis's kinetic
-    0.8 and its 0.1 m/s threshold cannot be expressed). Contact stiffness 2e5 N/m and
-    damping 2e4 N·s/m are the thesis's (200/0.001 and stiffness/10); in the quiet-stance
-    posture they load a standing foot's spheres as the lever rule says (medial/lateral
-    pairs within 2 %, checked by ``tests/test_sim.py``).
+    0.8 and its 0.1 m/s threshold cannot be expressed). Contact stiffness 2e5 N/m is the
+    thesis's (200/0.001); the damping is 2e3 N·s/m, about critical for a 5 kg foot on one
+    sphere, where the thesis's 2e4 (stiffness/10) is ten times overdamped and meets a
+    landing foot with ``c v`` at once (2 kN at 0.1 m/s: the foot is thrown back, a bounce
+    that measured 1.7 BW for a millisecond, then nothing). In the quiet-stance posture it
+    loads a standing foot's spheres as the lever rule says (checked by ``tests/test_sim.py``).
     Servo: ``servo="impedance"`` with per-joint gains ``kp_nm_rad`` and ``kd_nm_s_rad`` in
     :data:`gaitlab.model.LEG_JOINTS` order (hip yaw, hip roll, hip pitch, knee, ankle pitch,
     ankle roll; both legs alike), or ``servo="motor"``: PyBullet's position motor
     (``position_gain``, ``velocity_gain`` on the target velocity). Both are clamped at
     ``torque_limit_nm`` (hips ``hip_torque_limit_nm``). Default gains: stiff enough that the
     feed-forward's errors cost a few degrees, soft enough that a leg meeting the ground is
-    a spring, not a constraint; damping ratios about 0.4 on the swing leg.
+    a spring, not a constraint; damping ratios about 0.4 on the swing leg. The knee is the
+    softest (150 N·m/rad): along its length a bent stance leg is as stiff as
+    ``Kp_knee / (∂length/∂knee)²`` (≈ 37 kN/m at 20° of flexion, a person's leg spring),
+    so a few millimetres of disagreement with the ground cost tens, not hundreds, of
+    newtons. ``trunk_stiffness_n_m``/``trunk_damping_n_s_m`` (x, y, z) are the gains of the
+    :class:`TrunkFeedback` that keeps a replay's trunk on its planned path (2.3 Hz, critically
+    damped for Wilson; none vertically, where the legs hold it).
     Toe: torque = -k q - c_eff q̇ with c_eff = c / (1 + c dt / I) (backward Euler),
     k = 0.6 N·m/deg = 34.4 N·m/rad, c = 0.025 N·m·s/deg = 1.43 N·m·s/rad (thesis Table 2.4
     read in Simscape's default units).
@@ -97,11 +105,13 @@ class SimParams:
     gravity_m_s2: float = 9.81
     friction: float = 0.9
     contact_stiffness_n_m: float = 2.0e5
-    contact_damping_n_s_m: float = 2.0e4
+    contact_damping_n_s_m: float = 2.0e3
     solver_iterations: int = 50
     servo: str = "impedance"
-    kp_nm_rad: tuple = (300.0, 1000.0, 1000.0, 1000.0, 600.0, 300.0)
-    kd_nm_s_rad: tuple = (3.0, 40.0, 40.0, 20.0, 4.0, 1.0)
+    kp_nm_rad: tuple = (300.0, 1000.0, 1000.0, 150.0, 600.0, 300.0)
+    kd_nm_s_rad: tuple = (3.0, 40.0, 40.0, 10.0, 4.0, 1.0)
+    trunk_stiffness_n_m: tuple = (2.0e4, 2.0e4, 2.0e4)
+    trunk_damping_n_s_m: tuple = (2.8e3, 2.8e3, 2.8e3)
     position_gain: float = 0.1
     velocity_gain: float = 1.0
     torque_limit_nm: float = 300.0
@@ -136,6 +146,10 @@ class SimParams:
             if value.shape != (6,) or not np.all(np.isfinite(value)) or np.any(value < 0):
                 raise InputError(f"simulation parameter {name}={getattr(self, name)!r}: give six gains >= 0 "
                                  "(hip yaw, hip roll, hip pitch, knee, ankle pitch, ankle roll)")
+        for name in ("trunk_stiffness_n_m", "trunk_damping_n_s_m"):
+            value = np.asarray(getattr(self, name), float)
+            if value.shape != (3,) or not np.all(np.isfinite(value)) or np.any(value < 0):
+                raise InputError(f"simulation parameter {name}={getattr(self, name)!r}: give three gains >= 0 (x, y, z)")
 
     def to_dict(self) -> dict:
         out = asdict(self)
@@ -162,6 +176,12 @@ class FaultLimits:
     max_tracking_error_rad: float = 0.5
     tracking_window_s: float = 0.1
     check_every: int = 10
+
+
+def torque_limits_nm(params: SimParams) -> np.ndarray:
+    """(12,) the servo's torque limit of each actuated joint (ACTUATED_JOINTS order), N·m."""
+    return np.array([params.hip_torque_limit_nm if "_hip_" in name else params.torque_limit_nm
+                     for name in ACTUATED_JOINTS])
 
 
 def _quat_rotate(quat_xyzw: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -287,9 +307,7 @@ class Simulator:
         for col in self._sphere_parent_col:
             masses[col] += SPHERE_MASS_KG
         self.link_mass_kg, self.link_inertia = masses, np.array(inertias)
-        limits = []
-        for name in ACTUATED_JOINTS:
-            limits.append(p.hip_torque_limit_nm if "_hip_" in name else p.torque_limit_nm)
+        limits = torque_limits_nm(p).tolist()
         self.torque_limits = limits
         self.torque_limit_nm = np.array(limits)
         self._kp, self._kd = [p.position_gain] * 12, [p.velocity_gain] * 12
@@ -432,8 +450,10 @@ class Simulator:
     def new_log(self, n_steps: int) -> SimLog:
         side = np.array([n[0] for n in self.sphere_names])
         switch = np.array([sp.switch for _ in SIDES for sp in self.spec.spheres])
+        on_toe = [sp.on_toe for _ in SIDES for sp in self.spec.spheres]
         return SimLog.empty(n_steps, self.params.dt_s, ALL_JOINTS, BODY_LINKS, self.link_mass_kg,
-                            self.link_inertia, self.sphere_names, side, switch, self.spec.sphere_radius_m, self.rig)
+                            self.link_inertia, self.sphere_names, side, switch, self.spec.sphere_radius_m, self.rig,
+                            sphere_on_toe=on_toe, gravity_m_s2=self.params.gravity_m_s2)
 
     def hold(self, q_actuated_rad: np.ndarray, duration_s: float, tau_ff_nm: np.ndarray | None = None, *,
              hold_trunk: bool = False) -> None:
@@ -581,6 +601,10 @@ class Simulator:
         log = log.truncated()
         self._post_process(log)
         return log, outcome
+
+    def trunk_origin_in_world_m(self) -> np.ndarray:
+        """(3,) the trunk frame origin (pelvis centre) now, m."""
+        return self._trunk_origin()
 
     def _trunk_com_position(self) -> np.ndarray:
         c = self.client
@@ -827,5 +851,5 @@ def bare_step_cost_us(urdf_path: Path, spec: BodySpec, n_steps: int = 2000, para
         return float(np.median(times) * 1e6)
 
 
-__all__ = ["BODY_LINKS", "FaultLimits", "SimParams", "Simulator", "TrunkFeedback",
+__all__ = ["BODY_LINKS", "FaultLimits", "SimParams", "Simulator", "TrunkFeedback", "torque_limits_nm",
            "bare_step_cost_us", "forward_kinematics"]

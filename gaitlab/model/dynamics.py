@@ -162,11 +162,13 @@ class BodyModel:
             raise InputError(f"no link {link!r} in the model")
         return self.model.getFrameId(link)
 
-    def link_jacobians(self, configurations: np.ndarray, links: tuple[str, ...]) -> np.ndarray:
-        """(N, L, 3, 14) linear Jacobians of the link frame origins w.r.t. the 14 joints (world axes), m/rad.
+    def point_jacobians(self, configurations: np.ndarray, links: tuple[str, ...],
+                        points_in_world_m: np.ndarray | None = None) -> np.ndarray:
+        """(N, L, 3, 14) linear Jacobians of points fixed in links w.r.t. the 14 joints (world axes), m/rad.
 
-        Columns in ALL_JOINTS order; the trunk's own degrees of freedom are left out, so for
-        a foot it is the foot's motion relative to the (upright, fixed) trunk.
+        ``points_in_world_m`` (N, L, 3): where each point is at each sample (default: the link
+        frame origins). Columns in ALL_JOINTS order; the trunk's own degrees of freedom are
+        left out, so for a foot it is the point's motion relative to the (upright, fixed) trunk.
         """
         pin = _pin()
         m, d = self.model, self.data
@@ -176,8 +178,12 @@ class BodyModel:
             pin.computeJointJacobians(m, d, q)
             pin.updateFramePlacements(m, d)
             for i, f in enumerate(ids):
-                jac = pin.getFrameJacobian(m, d, f, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
-                out[k, i] = jac[:3, self._vi]
+                jac = pin.getFrameJacobian(m, d, f, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)[:, self._vi]
+                linear = jac[:3]
+                if points_in_world_m is not None:  # v_p = v_o + ω × (p − o)
+                    r = points_in_world_m[k, i] - d.oMf[f].translation
+                    linear = linear - np.cross(r[:, None], jac[3:], axis=0)
+                out[k, i] = linear
         return out
 
     # ---------------------------------------------------------------- dynamics

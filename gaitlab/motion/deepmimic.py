@@ -46,7 +46,7 @@ from scipy.spatial.transform import Rotation
 
 from gaitlab.errors import InputError
 from gaitlab.model import ACTUATED_JOINTS
-from gaitlab.motion.trial import (JointTrial, ankle_angles, heading_rad, hip_angles,
+from gaitlab.motion.trial import (SOURCE_FOOT_HEIGHT_KEY, JointTrial, ankle_angles, heading_rad, hip_angles,
                                   upright_hip_rotation, validated_columns)
 
 CLIP_NAME = "humanoid3d_walk"
@@ -69,6 +69,49 @@ def default_clip_path() -> Path:
     except ImportError as error:  # pragma: no cover - pybullet is a dependency
         raise InputError("the default clip ships with pybullet: pip install pybullet") from error
     return Path(pybullet_data.getDataPath()) / "data" / "motions" / f"{CLIP_NAME}.txt"
+
+
+#: The DeepMimic humanoid's leg (``pybullet_data/humanoid/humanoid.urdf``, DeepMimic's frame,
+#: before its global scaling of 0.25): hip offsets from the root (z is the character's right),
+#: knee below the hip, ankle below the knee, and the foot box (centre and size) in the ankle frame.
+HUMANOID_SCALING = 0.25
+HUMANOID_HIP_Z = {"r": 0.339548, "l": -0.339548}
+HUMANOID_KNEE = np.array([0.0, -1.686184, 0.0])
+HUMANOID_ANKLE = np.array([0.0, -1.639480, 0.0])
+HUMANOID_FOOT_CENTRE = np.array([0.180000, -0.090000, 0.0])
+HUMANOID_FOOT_SIZE = np.array([0.708000, 0.220000, 0.360000])
+
+
+def humanoid_foot_heights(rows: np.ndarray) -> np.ndarray:
+    """(N, 2) [left, right] height of each foot box's lowest corner in DeepMimic's world, m.
+
+    The clip's own feet, from its root trajectory and joint rotations through the humanoid's
+    own leg (the same numbers PyBullet's AABB of the humanoid gives): where the source
+    character's feet meet its ground, independently of Wilson's different legs.
+    """
+    s = HUMANOID_SCALING
+    root_position = rows[:, _ROOT_POSITION]
+    root = Rotation.from_quat(rows[:, _ROOT_ROTATION], scalar_first=True)
+    corners = np.array([[x, y, z] for x in (-0.5, 0.5) for y in (-0.5, 0.5) for z in (-0.5, 0.5)])
+    corners = HUMANOID_FOOT_CENTRE + corners * HUMANOID_FOOT_SIZE
+    heights = []
+    for side in ("l", "r"):
+        hip, knee, ankle = _PARTS[side]
+        thigh = root * Rotation.from_quat(rows[:, hip], scalar_first=True)
+        shin = thigh * Rotation.from_rotvec(np.outer(rows[:, knee], [0.0, 0.0, 1.0]))
+        foot = shin * Rotation.from_quat(rows[:, ankle], scalar_first=True)
+        hip_position = root_position + root.apply(np.array([0.0, 0.0, HUMANOID_HIP_Z[side]]) * s)
+        ankle_position = hip_position + thigh.apply(HUMANOID_KNEE * s) + shin.apply(HUMANOID_ANKLE * s)
+        y = np.stack([ankle_position[:, 1] + foot.apply(c * s)[:, 1] for c in corners], axis=1)
+        heights.append(y.min(axis=1))
+    return np.column_stack(heights)
+
+
+
+
+def _heights_above_ground(heights: np.ndarray, cyclic: bool) -> np.ndarray:
+    above = heights - heights.min()
+    return np.vstack([above, above[:1]]) if cyclic else above
 
 
 def _rotations_wxyz(block: np.ndarray) -> Rotation:
@@ -176,6 +219,9 @@ def load_deepmimic(path: str | Path | None = None, *, pelvis_compensation: bool 
         "pelvis_roll_range_deg": [round(float(v), 2) for v in (tilt_roll[:, 1].min(), tilt_roll[:, 1].max())],
         "pelvis_heading_range_deg": [round(float(v), 2) for v in (heading.min(), heading.max())],
         "ankle_residual_yaw_deg": residual_yaw,
+        # the clip's own feet: lowest foot-box point above the clip's ground (its lowest), one row per
+        # trial sample (the closing row repeats the first); used for the source's own contact timing
+        SOURCE_FOOT_HEIGHT_KEY: _heights_above_ground(humanoid_foot_heights(rows), cyclic),
     })
     angles = np.column_stack([values[j] for j in ACTUATED_JOINTS])
     return JointTrial(time_out - time_out[0], angles, f"deepmimic:{path.stem}", cyclic=cyclic, meta=meta)

@@ -133,8 +133,9 @@ def feedforward(plan: ReplayPlan, spec: BodySpec, model: BodyModel, *, contact_s
                                          model.velocity(joints_dd, trunk_dd), tuple(contacts))
     toe_torque = model.toe_torques(generalized)
     spring = -toe_stiffness_nm_rad * plan.toe_rad
-    # a force F on the trunk, pushed by a planted leg: τ = (∂p_trunk/∂q)ᵀ F = −(∂p_ankle/∂q)ᵀ F
-    jac = model.link_jacobians(configurations, tuple(f"{s}_foot" for s in SIDES))
+    # a force F on the trunk, pushed by a planted leg against the ground at its centre of pressure:
+    # τ = −(∂p_cop/∂q)ᵀ F (the ankle then holds the moment the force has about it)
+    jac = model.point_jacobians(configurations, tuple(f"{s}_foot" for s in SIDES), cops)
     jacobian_t = np.zeros((n, 12, 3))
     for k in range(len(SIDES)):
         leg = slice(6 * k, 6 * k + 6)
@@ -147,4 +148,30 @@ def feedforward(plan: ReplayPlan, spec: BodySpec, model: BodyModel, *, contact_s
                        trunk_com_velocity_in_world_m_s=trunk_d, trunk_force_jacobian_t=jacobian_t)
 
 
-__all__ = ["FeedForward", "feedforward", "planned_com"]
+def standing_feedforward(model: BodyModel, spec: BodySpec, q_rad: np.ndarray, trunk_in_world_m: np.ndarray,
+                         gravity_m_s2: float = 9.81) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Joint torques (12,) N·m that hold a posture standing still on both feet, the base's residual (6,)
+    and the (12, 3) map of a force on the trunk to the legs' torques (half on each foot).
+
+    Each foot carries half the weight, vertically, at the point of its sole under the CoM
+    (inverse dynamics with zero velocity and acceleration); the residual is the wrench the
+    trunk would still need (≈ 0 when the CoM is over the feet).
+    """
+    configuration = model.configuration(np.append(q_rad, [0.0, 0.0])[None], np.asarray(trunk_in_world_m)[None])
+    com = model.com_in_world_m(configuration)[0]
+    ankles = model.link_positions_in_world_m(configuration, tuple(f"{s}_foot" for s in SIDES))[0]
+    weight = model.body_mass_kg * gravity_m_s2
+    contacts = tuple(ContactForce(f"{s}_foot", np.array([[com[0], ankles[k, 1], 0.0]]),
+                                  np.array([[0.0, 0.0, weight / 2]])) for k, s in enumerate(SIDES))
+    zero = np.zeros((1, model.model.nv))
+    generalized = model.inverse_dynamics(configuration, zero, zero, contacts)
+    points = np.stack([c.point_in_world_m for c in contacts], axis=1)  # (1, 2, 3)
+    jac = model.point_jacobians(configuration, tuple(f"{s}_foot" for s in SIDES), points)[0]
+    jacobian_t = np.zeros((12, 3))
+    for k in range(len(SIDES)):
+        leg = slice(6 * k, 6 * k + 6)
+        jacobian_t[leg] = -0.5 * jac[k, :, leg].T
+    return model.joint_torques(generalized)[0], model.base_forces(generalized)[0], jacobian_t
+
+
+__all__ = ["FeedForward", "feedforward", "planned_com", "standing_feedforward"]

@@ -14,8 +14,9 @@ loaded foot against a rigid one (all in the foot's heading frame, x forward, z u
   smoothly in pitch);
 - **the passive toe**: on the toe rocker the toe link carries the load at its spheres,
   ``ℓ`` ahead of the toe joint, so the toe spring of stiffness ``k_toe`` bends to
-  ``φ = min(pitch, F ℓ / k_toe)``. Heavily loaded, the toe lies flat (``φ = pitch``) and the
-  foot turns about the toe joint; lightly loaded (towards toe-off) the toe straightens and
+  ``φ = min(pitch, F ℓ / k_toe)``. Heavily loaded, the toe lies flat (``φ = pitch``) holding
+  ``k_toe φ / ℓ`` and the rest stands on the metatarsal spheres: the foot turns about a point
+  between them and the toe joint; lightly loaded (towards toe-off) the toe straightens and
   the foot and toe turn together over the toe spheres.
 
 :func:`stance_foot_offset` gives the ankle's displacement from where it is when the
@@ -148,13 +149,23 @@ def stance_foot_offset(spec: BodySpec, pitch_rad, normal_force_n, *, contact_sti
     sphere = np.array([lever, 0.0, 0.0])
     if on_toe.any():
         p = pitch[on_toe]
-        phi = (_smooth_min(p, force[on_toe] * lever / toe_stiffness_nm_rad, SMOOTH_MIN_RAD)
+        f = force[on_toe]
+        phi = (_smooth_min(p, f * lever / toe_stiffness_nm_rad, SMOOTH_MIN_RAD)
                if toe_stiffness_nm_rad > 0 else p)
         phi = np.clip(phi, 0.0, p)
         alpha = p - phi  # the toe link's own pitch (tip down)
-        offset[on_toe] += (joint + sphere + np.column_stack([r * alpha, 0 * p, 0 * p])
-                           - _mv(_ry(p), joint) - _mv(_ry(alpha), sphere))
-        toe_rad[on_toe] = phi
+        over_toe = (joint + sphere + np.column_stack([r * alpha, 0 * p, 0 * p])
+                    - _mv(_ry(p), joint) - _mv(_ry(alpha), sphere))
+        # heavily loaded, the bent toe holds only k φ / ℓ: the rest stands on the metatarsal spheres,
+        # so the foot turns about a point between them and the toe joint (at the joint once the toe
+        # holds it all)
+        held = toe_stiffness_nm_rad * p / lever
+        toe_part = np.clip(np.divide(held, f, out=np.ones_like(f), where=f > 0), 0.0, 1.0)
+        pivot = np.column_stack([g["met_x"] + (spec.toe_joint_x_m - g["met_x"]) * toe_part, 0 * p, zc + 0 * p])
+        over_met = pivot - _mv(_ry(p), pivot)
+        loaded = _smoothstep((f - held) / np.maximum(0.1 * held, 1.0))  # 1 while the toe cannot hold it all
+        offset[on_toe] += loaded[:, None] * over_met + (1.0 - loaded[:, None]) * over_toe
+        toe_rad[on_toe] = loaded * p + (1.0 - loaded) * phi
     # where the load acts (ground points relative to the foothold's ground point)
     progress = 0.5 if flat_progress is None else np.clip(np.asarray(flat_progress, float), 0.0, 1.0)
     x_flat = g["heel_x"] + (g["met_x"] - g["heel_x"]) * progress

@@ -21,7 +21,8 @@ from scipy.interpolate import CubicSpline
 from scipy.signal import butter, sosfiltfilt
 
 from gaitlab.errors import InputError
-from gaitlab.motion.trial import JointTrial
+from gaitlab.motion.trial import SOURCE_FOOT_HEIGHT_KEY, JointTrial
+
 
 #: Butterworth order of the low-pass (before the forward-backward pass doubles it).
 FILTER_ORDER = 4
@@ -165,11 +166,23 @@ def resample(trial: JointTrial, dt_s: float = 0.001, duration_s: float | None = 
     if loop:
         time_eval = np.mod(time_eval, period_s)
     angles, velocities = spline(time_eval), spline(time_eval, 1)
+    meta_extra = {}
+    heights = trial.meta.get(SOURCE_FOOT_HEIGHT_KEY)
+    if heights is not None and np.shape(heights) == (len(trial.time_s), 2):  # the source's own feet, same grid
+        t0 = trial.time_s - trial.time_s[0]
+        h = np.asarray(heights, float)
+        if loop:
+            times, h = (t0, h) if trial.closed else (np.append(t0, period_s), np.vstack([h, h[:1]]))
+            h[-1] = h[0]
+            h_spline = CubicSpline(times, h, axis=0, bc_type="periodic")
+        else:
+            h_spline = CubicSpline(t0, h, axis=0)
+        meta_extra[SOURCE_FOOT_HEIGHT_KEY] = h_spline(time_eval)[pad:pad + n] if pad else h_spline(time_eval)
     if lowpass_hz is not None:
         padtype = None if loop else "odd"
         angles = sosfiltfilt(sos, angles, axis=0, padtype=padtype)[pad:pad + n]
         velocities = sosfiltfilt(sos, velocities, axis=0, padtype=padtype)[pad:pad + n]
-    meta = {**trial.meta, "resampled": {"dt_s": dt_s, "duration_s": (n - 1) * dt_s, "looped": loop,
+    meta = {**trial.meta, **meta_extra, "resampled": {"dt_s": dt_s, "duration_s": (n - 1) * dt_s, "looped": loop,
                                         "period_s": period_s if loop else None, "lowpass_hz": lowpass_hz}}
     return JointTrial(np.arange(n) * dt_s, angles, trial.source, cyclic=False,
                       velocities_rad_s=velocities, meta=meta)

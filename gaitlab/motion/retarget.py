@@ -62,7 +62,7 @@ from gaitlab.errors import InputError
 from gaitlab.model.body import ACTUATED_JOINTS, LEG_JOINTS, SIDES, BodySpec, joint_limits_rad
 from gaitlab.motion.foot_contact import loaded_spheres, stance_foot_offset
 from gaitlab.motion.ik import foot_pose, leg_ik, leg_link_frames
-from gaitlab.motion.stance import detect_stance, load_share, runs
+from gaitlab.motion.stance import load_share, runs, source_stance
 from gaitlab.motion.trial import JointTrial
 
 #: Zero-phase low-pass of the planned vertical load that shapes the loaded feet, Hz.
@@ -107,7 +107,7 @@ class RetargetParams:
     acceleration_weight_deg_per_m_s2: float = 3.6
     balance_weight_deg_per_m_s2: float = 3.6
     reach_margin_m: float = 0.0005
-    soft_reach_m: float = 0.01
+    soft_reach_m: float = 0.004
     swing_blend_s: float = 0.1
     swing_clearance_m: float = 0.01
     touchdown_speed_m_s: float = 0.05
@@ -573,7 +573,7 @@ def retarget(trial: JointTrial, spec: BodySpec, body_mass_kg: float, com_fn, *,
     t = np.arange(n) * dt_s
     g = params.gravity_m_s2
     legs = _Legs(spec, params)
-    stance, walking_speed = detect_stance(spec, q_src, dt_s)
+    stance, walking_speed, stance_rule = source_stance(trial, spec, dt_s)
     if not stance.any(axis=0).all():
         side = SIDES[int(np.argmin(stance.any(axis=0)))]
         raise InputError(f"{trial.source}: the {side} foot is never in stance (no backward motion relative to the "
@@ -657,6 +657,7 @@ def retarget(trial: JointTrial, spec: BodySpec, body_mass_kg: float, com_fn, *,
             foothold[a:b, k] = footholds[s][j] - [0.0, 0.0, 0.0]
     report = _report(trial, q_src, q, t, stance, stances, footholds, trunk, walking_speed, excess, params, sagittal,
                      dt_s, spec)
+    report["stance_from"] = stance_rule
     return ReplayPlan(dt_s=dt_s, time_s=t, q_rad=q, toe_rad=toe_rad, trunk_position_in_world_m=trunk, stance=stance,
                       load_share=share, heading_rad=np.column_stack([heading[s] for s in SIDES]),
                       pitch_rad=np.column_stack([pitch_out[s] for s in SIDES]), foothold_in_world_m=foothold,
@@ -675,7 +676,7 @@ def source_plan(trial: JointTrial, spec: BodySpec, *, params: RetargetParams = R
     dt_s = _check_trial(trial)
     q_src = np.asarray(trial.angles_rad, float)
     n = len(q_src)
-    stance, walking_speed = detect_stance(spec, q_src, dt_s)
+    stance, walking_speed, stance_rule = source_stance(trial, spec, dt_s)
     share = load_share(stance)
     ankle_src, rotation_src = _source_feet(spec, q_src, False)
     stances = {s: runs(stance[:, k]) for k, s in enumerate(SIDES)}
@@ -693,7 +694,7 @@ def source_plan(trial: JointTrial, spec: BodySpec, *, params: RetargetParams = R
             foothold[a:b, k] = footholds[s][j]
     t = np.arange(n) * dt_s
     report = {"method": "none: the source angles as they are (the thesis's replay); feet not held",
-              "walking_speed_m_s": float(walking_speed),
+              "stance_from": stance_rule, "walking_speed_m_s": float(walking_speed),
               "stance_pct": {name: 100.0 * float(stance[:, k].mean()) for k, name in enumerate(("left", "right"))},
               "double_support_pct": 100.0 * float(stance.all(axis=1).mean())}
     return ReplayPlan(dt_s=dt_s, time_s=t, q_rad=q_src.copy(), toe_rad=np.zeros((n, 2)),

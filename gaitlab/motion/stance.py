@@ -13,8 +13,9 @@ real walk it gave 7 % double support where the force plates say 27 %). Measured 
 walk with force plates: events within 6–24 ms of the plates'.
 
 :func:`load_share` is how the weight passes from the trailing to the leading foot in
-double support: a half-cosine in time over the double support (the force plates of a
-real walk follow it within 0.05 of body weight), 1 on a single stance foot.
+double support: halfway between a linear ramp and a half-cosine in time over the double
+support (the force plates of a real walk follow it within 0.02 of the share: the leading
+foot takes load from the first millisecond, fastest mid-way), 1 on a single stance foot.
 
 Units: m, s; side index 0 = left, 1 = right.
 """
@@ -89,18 +90,40 @@ def detect_stance(spec: BodySpec, q_rad: np.ndarray, dt_s: float, *, speed_fract
                          "the trial does not walk forward (x forward in gaitlab's convention)")
     speed = float(np.median(moving_back))
     stance = backward.max(axis=2) > speed_fraction * speed
-    k = max(1, int(round(debounce_s / dt_s)))
+    return _debounce(stance, max(1, int(round(debounce_s / dt_s)))), speed
+
+
+#: A source foot is on its own ground while its lowest point is at most this high, m.
+CONTACT_HEIGHT_M = 0.02
+
+
+def stance_from_heights(height_m: np.ndarray, dt_s: float, *, contact_height_m: float = CONTACT_HEIGHT_M,
+                        debounce_s: float = DEBOUNCE_S) -> np.ndarray:
+    """(N, 2) stance masks from a source's own foot heights above its ground (m).
+
+    For sources that carry their own character (the DeepMimic clip: its humanoid's foot boxes
+    on its root trajectory): a foot is in stance while its lowest point is within
+    ``contact_height_m`` of the ground, runs shorter than ``debounce_s`` merged away. The
+    source's contact timing, independent of Wilson's legs; 2 cm reproduces the clip's own
+    52 % stance and 5 % double support (its feet skim the ground: 1.8–2.1 cm give 0–11 %).
+    """
+    stance = np.asarray(height_m, float) <= contact_height_m
+    return _debounce(stance, max(1, int(round(debounce_s / dt_s))))
+
+
+def _debounce(stance: np.ndarray, k: int) -> np.ndarray:
+    stance = stance.copy()
     if k > 1:
         structure = np.ones(k, bool)
-        for i in range(2):
+        for i in range(stance.shape[1]):
             padded = np.pad(stance[:, i], k, mode="edge")
             padded = ndimage.binary_opening(ndimage.binary_closing(padded, structure), structure)
             stance[:, i] = padded[k:-k]
-    return stance, speed
+    return stance
 
 
 def load_share(stance: np.ndarray) -> np.ndarray:
-    """(N, 2) share of the body's load on each foot: 1 in single stance, a half-cosine in double support.
+    """(N, 2) share of the body's load on each foot: 1 in single stance, a smooth ramp in double support.
 
     In a double support the trailing foot (the one whose stance ends first, or that was in
     stance before) hands over to the other; a double support at the start or the end of the
@@ -119,10 +142,26 @@ def load_share(stance: np.ndarray) -> np.ndarray:
         else:
             trail = 0
         u = (np.arange(a, b) - a + 0.5) / (b - a)
-        rise = 0.5 * (1.0 - np.cos(math.pi * u))
+        rise = 0.5 * u + 0.25 * (1.0 - np.cos(math.pi * u))
         share[a:b, 1 - trail] = rise
         share[a:b, trail] = 1.0 - rise
     return share
 
 
-__all__ = ["DEBOUNCE_S", "LOWPASS_HZ", "SPEED_FRACTION", "detect_stance", "load_share", "runs", "sole_points_m"]
+def source_stance(trial, spec: BodySpec, dt_s: float) -> tuple[np.ndarray, float, str]:
+    """Stance masks of a uniformly sampled trial: its own feet when it carries them, else the foot-velocity rule.
+
+    Returns the (N, 2) masks, the walking speed (m/s, NaN from heights) and what was used.
+    """
+    from gaitlab.motion.trial import SOURCE_FOOT_HEIGHT_KEY
+    heights = trial.meta.get(SOURCE_FOOT_HEIGHT_KEY)
+    if heights is not None and np.shape(heights) == (len(trial.time_s), 2):
+        return (stance_from_heights(heights, dt_s), float("nan"),
+                f"the source's own feet within {CONTACT_HEIGHT_M * 100:g} cm of its ground")
+    stance, speed = detect_stance(spec, trial.angles_rad, dt_s)
+    return stance, speed, (f"foot-velocity rule: heel or toe tip moving backward faster than "
+                           f"{SPEED_FRACTION:.0%} of the walking speed")
+
+
+__all__ = ["CONTACT_HEIGHT_M", "DEBOUNCE_S", "LOWPASS_HZ", "SPEED_FRACTION", "detect_stance", "load_share",
+           "runs", "sole_points_m", "source_stance", "stance_from_heights"]

@@ -32,6 +32,11 @@ from scipy.spatial.transform import Rotation
 from gaitlab.errors import InputError
 from gaitlab.model import ACTUATED_JOINTS, joint_axis
 
+#: Meta key of a trial's own foot heights above its ground, (T, 2) [left, right] in m, one row per
+#: sample (sources that carry their own character's geometry: the DeepMimic clip); resampled with
+#: the angles and used for the source's own contact timing.
+SOURCE_FOOT_HEIGHT_KEY = "source_foot_height_m"
+
 #: Shortest trial that can hold a stride (s).
 MIN_DURATION_S = 0.4
 #: Longest NaN gap (time between the valid samples around it, s) that is interpolated.
