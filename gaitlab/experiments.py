@@ -406,8 +406,13 @@ def _replay(experiment: str, lock: tuple[str, ...], *, trial_path=None, strides=
                                        pelvis_compensation, params.dt_s, knee_sign=knee_sign,
                                        keep_constant=keep_constant)
     urdf = urdf_for(spec, rig=True)
+    # the source's angles are checked (and clipped within CLIP_MARGIN_DEG) before they are planned with
+    source_q, clipped = _clip_to_limits(replay.angles_rad, replay.time_s, trial.source)
+    if clipped:
+        from dataclasses import replace as _replace
+        replay = _replace(replay, angles_rad=source_q)
     plan, ff, model, locked = _plan_replay(replay, spec, lock, retarget, params, urdf)
-    q, clipped = _clip_to_limits(plan.q_rad, replay.time_s, trial.source)
+    q = _clip_to_limits(plan.q_rad, replay.time_s, f"{trial.source} (retargeted)")[0]
     qd = ff.qd_rad_s.copy()
     if locked:
         qd[:, [ACTUATED_JOINTS.index(j) for j in locked]] = 0.0

@@ -24,13 +24,16 @@ from gaitlab.model import ACTUATED_JOINTS, preset
 from gaitlab.output.record import verify_recording
 from gaitlab.sim import FaultLimits, SimParams, Simulator
 
+#: The stiff position motor: these tests check the contact model and the fault checks, not the servo.
+MOTOR = SimParams(servo="motor")
+
 SPEC = preset("wilson")
 LIMITS = FaultLimits()
 
 
 @pytest.fixture(scope="module")
 def quiet_stance() -> np.ndarray:
-    with Simulator(SPEC, experiments.urdf_for(SPEC, rig=False), rig=False) as sim:
+    with Simulator(SPEC, experiments.urdf_for(SPEC, rig=False), rig=False, params=MOTOR) as sim:
         return sim.quiet_stance_posture()
 
 
@@ -40,7 +43,7 @@ def standing(q0: np.ndarray, n_steps: int, params: SimParams | None = None, edit
     q, qd = np.tile(q0, (n_steps, 1)), np.zeros((n_steps, 12))
     if edit is not None:
         edit(q, qd)
-    return experiments.Simulation(lambda: Simulator(SPEC, urdf, rig=False, params=params), q, qd, q0,
+    return experiments.Simulation(lambda: Simulator(SPEC, urdf, rig=False, params=params or MOTOR), q, qd, q0,
                                   settle_s=0.0, clearance_m=0.0, limits=LIMITS)
 
 
@@ -99,7 +102,7 @@ def test_solver_nan_is_stopped_at_once_and_the_finite_part_kept(quiet_stance, tm
 
 def test_runaway_velocity_is_caught_as_diverged(tmp_path):
     """On the rig, 10 ms steps against a 1e12 N/m ground: the contact launches the legs at > 20 m/s."""
-    params = SimParams(dt_s=0.01, contact_stiffness_n_m=1e12, contact_damping_n_s_m=1e4)
+    params = SimParams(servo="motor", dt_s=0.01, contact_stiffness_n_m=1e12, contact_damping_n_s_m=1e4)
     urdf = experiments.urdf_for(SPEC, rig=True)
     n = 300
     sim_def = experiments.Simulation(lambda: Simulator(SPEC, urdf, rig=True, params=params), np.zeros((n, 12)),
@@ -113,7 +116,7 @@ def test_runaway_velocity_is_caught_as_diverged(tmp_path):
 
 def test_deep_penetration_is_caught_as_diverged(quiet_stance, tmp_path):
     """A 300 N/m ground cannot hold 97 kg: the feet sink, stopped once a sphere is 20 mm deep."""
-    params = SimParams(contact_stiffness_n_m=300.0, contact_damping_n_s_m=30.0)
+    params = SimParams(servo="motor", contact_stiffness_n_m=300.0, contact_damping_n_s_m=30.0)
     result = run("sinking", standing(quiet_stance, 1000, params), tmp_path)
     metrics = assert_stopped_complete(result, "diverged", "deep in the ground")
     depth_m = SPEC.sphere_radius_m - result.log.sphere_center_in_world_m[..., 2]
@@ -125,7 +128,7 @@ def test_deep_penetration_is_caught_as_diverged(quiet_stance, tmp_path):
 
 def test_joint_that_cannot_track_is_caught(tmp_path):
     """Replay on the rig with 3 N·m motors: a knee cannot follow; stopped after the 100 ms window."""
-    params = SimParams(torque_limit_nm=3.0, hip_torque_limit_nm=3.0)
+    params = SimParams(servo="motor", torque_limit_nm=3.0, hip_torque_limit_nm=3.0)
     result = experiments.experiment_2(duration_s=1.0, params=params, out=tmp_path / "weak")
     metrics = assert_stopped_complete(result, "tracking_lost", "from its target")
     joint = metrics["stopped"]["reason"].split()[0]

@@ -6,6 +6,9 @@ import pytest
 from gaitlab.model import ACTUATED_JOINTS, preset
 from gaitlab.sim import FaultLimits, SimParams, Simulator
 
+#: The stiff position motor: these tests check the contact model and the fault checks, not the servo.
+MOTOR = SimParams(servo="motor")
+
 G = 9.81
 
 
@@ -13,7 +16,7 @@ G = 9.81
 def standing(urdf_dir):
     """2.5 s of quiet standing on the free-floating model."""
     spec = preset("wilson")
-    with Simulator(spec, urdf_dir / "wilson.urdf", rig=False) as sim:
+    with Simulator(spec, urdf_dir / "wilson.urdf", rig=False, params=MOTOR) as sim:
         q = sim.quiet_stance_posture()
         n = 2500
         log, outcome = sim.run(np.tile(q, (n, 1)), np.zeros((n, 12)))
@@ -55,7 +58,7 @@ def test_standing_foot_loads_its_spheres_as_the_lever_rule_says(standing):
 
 def _one_leg_stance(urdf_dir, toe_rad=0.0):
     spec = preset("wilson")
-    sim = Simulator(spec, urdf_dir / "wilson_rig.urdf", rig=True)
+    sim = Simulator(spec, urdf_dir / "wilson_rig.urdf", rig=True, params=MOTOR)
     q = sim.quiet_stance_posture()
     q[ACTUATED_JOINTS.index("r_hip_pitch")] += 0.6  # thigh forward, shank vertical: foot 7 cm up, flat
     q[ACTUATED_JOINTS.index("r_knee")] += 0.6
@@ -97,7 +100,7 @@ def test_passive_toe_settles_in_the_air_without_oscillating(urdf_dir):
 
 def test_a_falling_robot_is_stopped_with_status_fell(urdf_dir):
     spec = preset("wilson")
-    with Simulator(spec, urdf_dir / "wilson.urdf", rig=False, params=SimParams(torque_limit_nm=5.0)) as sim:
+    with Simulator(spec, urdf_dir / "wilson.urdf", rig=False, params=SimParams(servo="motor", torque_limit_nm=5.0)) as sim:
         q = sim.quiet_stance_posture()
         log, outcome = sim.run(np.tile(q, (4000, 1)), np.zeros((4000, 12)), limits=FaultLimits())
     assert outcome["status"] in {"fell", "tracking_lost"}

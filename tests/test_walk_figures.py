@@ -12,7 +12,7 @@ from gaitlab.model import preset
 from gaitlab.motion.walk import plan_walk
 from gaitlab.output.figures import DPI
 from gaitlab.output.walk_figures import robot_soles_in_world_m, sphere_layout_in_foot_m, write_walk_figures
-from gaitlab.sim import Simulator
+from gaitlab.sim import SimParams, Simulator
 
 SPEC = preset("wilson")
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
@@ -21,7 +21,7 @@ PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 @pytest.fixture(scope="module")
 def walk():
     plan = plan_walk(SPEC, steps=3, stand_s=0.1, lower_s=0.6, shift_s=0.8, stop_s=0.6, hold_s=0.1)
-    with Simulator(SPEC, urdf_for(SPEC, rig=False), rig=False) as sim:
+    with Simulator(SPEC, urdf_for(SPEC, rig=False), rig=False, params=SimParams(servo="motor")) as sim:
         sim.set_posture(plan.q_rad[0], tuple(plan.initial_trunk_position_in_world_m[:2]))
         sim.hold(plan.q_rad[0], 0.2)
         log, outcome = sim.run(plan.q_rad, plan.qd_rad_s)

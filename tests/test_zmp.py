@@ -105,9 +105,9 @@ def test_pybullet_free_floating_multibody_zmp_agrees_with_contact_zmp(urdf_dir):
     pytest.importorskip("pybullet")
     from gaitlab.analysis.metrics import compute_signals
     from gaitlab.model.body import ACTUATED_JOINTS, preset
-    from gaitlab.sim import Simulator
+    from gaitlab.sim import SimParams, Simulator
 
-    with Simulator(preset("wilson"), urdf_dir / "wilson.urdf", rig=False) as sim:
+    with Simulator(preset("wilson"), urdf_dir / "wilson.urdf", rig=False, params=SimParams(servo="motor")) as sim:
         q0 = sim.quiet_stance_posture()
         sim.set_posture(q0, clearance_m=0.0005)
         sim.hold(q0, 0.2)

@@ -574,10 +574,9 @@ def retarget(trial: JointTrial, spec: BodySpec, body_mass_kg: float, com_fn, *,
     g = params.gravity_m_s2
     legs = _Legs(spec, params)
     stance, walking_speed, stance_rule = source_stance(trial, spec, dt_s)
-    if not stance.any(axis=0).all():
-        side = SIDES[int(np.argmin(stance.any(axis=0)))]
-        raise InputError(f"{trial.source}: the {side} foot is never in stance (no backward motion relative to the "
-                         "trunk): is this a walk? Replay it with --retarget none")
+    if not stance.any():
+        raise InputError(f"{trial.source}: no foot is ever in stance ({stance_rule}): is this a walk? "
+                         "Replay it with --retarget none")
     share = load_share(stance)
     flight = ~stance.any(axis=1)
     q_ref = q_src.copy()
@@ -592,7 +591,7 @@ def retarget(trial: JointTrial, spec: BodySpec, body_mass_kg: float, com_fn, *,
     for s in SIDES:
         for j, (a, b) in enumerate(stances[s]):
             stance_id[s][a:b] = j
-    anchor = min((stances[s][0][0], s) for s in SIDES)[1], 0
+    anchor = min((stances[s][0][0], s) for s in SIDES if stances[s])[1], 0
     flat_below = math.radians(params.flat_below_deg)
     h = spec.ankle_height_m
     force = {s: share[:, k] * body_mass_kg * g for k, s in enumerate(SIDES)}  # first guess: standing loads
