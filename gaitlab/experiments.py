@@ -365,8 +365,12 @@ def _clip_to_limits(q: np.ndarray, time_s: np.ndarray | None = None, source: str
 RETARGET_MODES = ("stance", "none")
 
 
-def _plan_replay(replay, spec, lock, retarget: str, params: SimParams, urdf: Path):
-    """The plan of a replay (retargeted or not), its feed-forward and the joint targets with the locks."""
+def _plan_replay(replay, spec, lock, retarget: str, params: SimParams, urdf: Path, margin: tuple[int, int] = (0, 0)):
+    """The plan of a replay (retargeted or not), its feed-forward and the joint targets with the locks.
+
+    ``margin`` (samples before, after): the replay holds that much more than is simulated (a
+    looped trial padded with a cycle at each end), so the plan has no ends where it is used.
+    """
     from gaitlab.model.dynamics import BodyModel
     from gaitlab.motion.feedforward import feedforward, planned_com
     from gaitlab.motion.retarget import SAGITTAL_LOCKS, RetargetParams, retarget as retarget_trial, source_plan
@@ -380,6 +384,8 @@ def _plan_replay(replay, spec, lock, retarget: str, params: SimParams, urdf: Pat
                               sagittal=sagittal)
     else:
         plan = source_plan(replay, spec, params=rparams)
+    if margin != (0, 0):
+        plan = plan.window(margin[0], len(plan.time_s) - margin[1])
     locked = [f"{s}_{j}" for s in ("l", "r") for j in lock]
     if locked and not sagittal:  # the plan's feet were not made for these locks: zero them afterwards
         from dataclasses import replace
@@ -411,7 +417,15 @@ def _replay(experiment: str, lock: tuple[str, ...], *, trial_path=None, strides=
     if clipped:
         from dataclasses import replace as _replace
         replay = _replace(replay, angles_rad=source_q)
-    plan, ff, model, locked = _plan_replay(replay, spec, lock, retarget, params, urdf)
+    planned, margin = replay, (0, 0)
+    if trial.cyclic:  # a looped trial is planned with one more cycle at each end: no plan edges in the run
+        from gaitlab.motion.resample import resample
+        cycle = int(round(trial.period_s / params.dt_s))
+        planned = resample(trial, params.dt_s, duration_s=replay.duration_s + 2 * cycle * params.dt_s,
+                           lowpass_hz=lowpass_hz)
+        planned = _replace_angles(planned, _clip_to_limits(planned.angles_rad, planned.time_s, trial.source)[0])
+        margin = (cycle, len(planned.time_s) - cycle - len(replay.time_s))
+    plan, ff, model, locked = _plan_replay(planned, spec, lock, retarget, params, urdf, margin)
     q = _clip_to_limits(plan.q_rad, replay.time_s, f"{trial.source} (retargeted)")[0]
     qd = ff.qd_rad_s.copy()
     if locked:
@@ -478,6 +492,11 @@ def _replay(experiment: str, lock: tuple[str, ...], *, trial_path=None, strides=
     return execute(experiment, spec, sim_def, config, out=out, runs_root=runs_root, extra_metrics=replay_metrics,
                    run_dir=run_dir, skip_s=REPLAY_SKIP_S, extra_columns=columns, params=params,
                    trunk_plan_m=plan.trunk_position_in_world_m if feedback is not None else None)
+
+
+def _replace_angles(trial, angles_rad: np.ndarray):
+    from dataclasses import replace
+    return replace(trial, angles_rad=angles_rad)
 
 
 def _corr(a: np.ndarray, b: np.ndarray) -> float | None:

@@ -66,6 +66,18 @@ class FeedForward:
     trunk_force_jacobian_t: np.ndarray
 
 
+#: Zero-phase low-pass of the planned motion before it is differentiated for the feed-forward, Hz.
+SMOOTHING_HZ = 12.0
+
+
+def _smooth(x: np.ndarray, dt_s: float) -> np.ndarray:
+    from scipy.signal import butter, sosfiltfilt
+    if len(x) < 16:
+        return np.asarray(x, float)
+    sos = butter(2, SMOOTHING_HZ, fs=1.0 / dt_s, output="sos")
+    return sosfiltfilt(sos, x, axis=0, padlen=min(len(x) - 1, int(3.0 / (SMOOTHING_HZ * dt_s))))
+
+
 def planned_com(model: BodyModel, q_rad: np.ndarray, toe_rad: np.ndarray, trunk_in_world_m: np.ndarray) -> np.ndarray:
     """(N, 3) whole-body CoM of planned configurations (trunk upright), m."""
     return model.com_in_world_m(model.configuration(np.hstack([q_rad, toe_rad]), trunk_in_world_m))
@@ -85,10 +97,13 @@ def feedforward(plan: ReplayPlan, spec: BodySpec, model: BodyModel, *, contact_s
     """
     dt = plan.dt_s
     n = len(plan.time_s)
-    joints = np.hstack([plan.q_rad, plan.toe_rad])
+    # the motion the feed-forward is made for: the plan low-passed at SMOOTHING_HZ (zero phase), so a
+    # few-millisecond transient of the plan (a toe springing straight as it unloads) is left to the
+    # servo's feedback instead of asking the feed-forward for its accelerations
+    joints = _smooth(np.hstack([plan.q_rad, plan.toe_rad]), dt)
     joints_d = np.gradient(joints, dt, axis=0)
     joints_dd = np.gradient(joints_d, dt, axis=0)
-    trunk = plan.trunk_position_in_world_m
+    trunk = _smooth(plan.trunk_position_in_world_m, dt)
     trunk_d = np.gradient(trunk, dt, axis=0)
     trunk_dd = np.gradient(trunk_d, dt, axis=0)
     configurations = model.configuration(joints, trunk)
@@ -141,7 +156,7 @@ def feedforward(plan: ReplayPlan, spec: BodySpec, model: BodyModel, *, contact_s
         leg = slice(6 * k, 6 * k + 6)
         jacobian_t[:, leg, :] = -plan.load_share[:, k, None, None] * np.swapaxes(jac[:, k, :, leg], 1, 2)
     trunk_com = trunk + np.array([0.0, 0.0, spec.trunk_com_height_m])
-    return FeedForward(tau_nm=model.joint_torques(generalized), qd_rad_s=joints_d[:, :12],
+    return FeedForward(tau_nm=model.joint_torques(generalized), qd_rad_s=np.gradient(plan.q_rad, dt, axis=0),
                        trunk_velocity_in_world_m_s=trunk_d, com_in_world_m=com, foot_force_in_world_n=forces,
                        cop_in_world_m=cops, rig_force_n=model.base_forces(generalized),
                        toe_spring_mismatch_nm=toe_torque - spring, trunk_com_in_world_m=trunk_com,

@@ -163,7 +163,7 @@ def stance_foot_offset(spec: BodySpec, pitch_rad, normal_force_n, *, contact_sti
         toe_part = np.clip(np.divide(held, f, out=np.ones_like(f), where=f > 0), 0.0, 1.0)
         pivot = np.column_stack([g["met_x"] + (spec.toe_joint_x_m - g["met_x"]) * toe_part, 0 * p, zc + 0 * p])
         over_met = pivot - _mv(_ry(p), pivot)
-        loaded = _smoothstep((f - held) / np.maximum(0.1 * held, 1.0))  # 1 while the toe cannot hold it all
+        loaded = _smoothstep(0.5 + (f - held) / np.maximum(held, 50.0))  # 1 while the toe cannot hold it all
         offset[on_toe] += loaded[:, None] * over_met + (1.0 - loaded[:, None]) * over_toe
         toe_rad[on_toe] = loaded * p + (1.0 - loaded) * phi
     # where the load acts (ground points relative to the foothold's ground point)

@@ -68,8 +68,11 @@ from gaitlab.motion.trial import JointTrial
 #: Zero-phase low-pass of the planned vertical load that shapes the loaded feet, Hz.
 LOAD_LOWPASS_HZ = 8.0
 
-#: Time over which a stance foot comes flat at foot-flat (and leaves it at heel-off), s.
+#: Time over which a stance foot leaves flat at heel-off, s.
 FLAT_FADE_S = 0.05
+#: Fastest a landed foot rolls from its heel to flat, deg/s (a person: ≈ 300°/s; the forefoot meets the
+#: ground at rest; the clip's own foot flattens faster, in one or two of its 1/30 s frames).
+MAX_ROLL_RATE_DEG_S = 400.0
 
 #: Time over which a stance foot's sink follows its load spreading over the sole, s.
 SINK_SMOOTHING_S = 0.03
@@ -166,6 +169,14 @@ class ReplayPlan:
     def qd_rad_s(self) -> np.ndarray:
         return np.gradient(self.q_rad, self.dt_s, axis=0)
 
+    def window(self, start: int, stop: int) -> "ReplayPlan":
+        """The plan's samples ``[start, stop)``, times from 0 (e.g. a looped trial planned with a
+        cycle of margin at each end, then cut to the cycles simulated)."""
+        cut = {name: getattr(self, name)[start:stop] for name in (
+            "q_rad", "toe_rad", "trunk_position_in_world_m", "stance", "load_share", "heading_rad",
+            "pitch_rad", "foothold_in_world_m", "flat_progress", "source_q_rad")}
+        return ReplayPlan(dt_s=self.dt_s, time_s=np.arange(stop - start) * self.dt_s, report=self.report, **cut)
+
 
 # ------------------------------------------------------------------ small helpers
 def _rz(angle_rad) -> np.ndarray:
@@ -180,13 +191,18 @@ def _mv(matrix: np.ndarray, vector: np.ndarray) -> np.ndarray:
     return np.einsum("...ij,...j->...i", matrix, vector)
 
 
-def _stance_pitch(pitch_rad: np.ndarray, flat_below_rad: float, blend_samples: int) -> np.ndarray:
+def _stance_pitch(pitch_rad: np.ndarray, flat_below_rad: float, blend_samples: int,
+                  max_rate_samples: float) -> np.ndarray:
     """A stance foot's pitch: the source's, flat from foot-flat to heel-off, faded in time.
 
     Foot-flat is the first sample within ``flat_below_rad`` of flat, heel-off the last; the
     pitch is faded to zero over ``blend_samples`` around each (a C2 fade in time: the foot
     settles flat no faster than the source's own foot, where a fade in pitch would slap it
-    down). A stance that never comes within ``flat_below_rad`` keeps the source's pitch.
+    down). After a heel strike (toes up at touch-down) the foot rolls down from its
+    touch-down pitch on a quintic in time that takes at least as long as the source and at
+    least ``1.875 |pitch| × max_rate_samples`` samples (its peak rate then is 1 rad per
+    ``max_rate_samples``): it arrives flat with no angular velocity, the forefoot does not
+    slap. A stance that never comes within ``flat_below_rad`` keeps the source's pitch.
     """
     p = np.asarray(pitch_rad, float)
     near = np.flatnonzero(np.abs(p) <= flat_below_rad)
@@ -200,8 +216,18 @@ def _stance_pitch(pitch_rad: np.ndarray, flat_below_rad: float, blend_samples: i
         u = np.clip(u, 0.0, 1.0)
         return u**3 * (10 - 15 * u + 6 * u**2)
 
-    flat = fade((idx - (i_flat - half)) / (2 * half)) * fade(((i_off + half) - idx) / (2 * half))
-    return p * (1.0 - flat)
+    heel_off = 1.0 - fade(((i_off + half) - idx) / (2 * half))  # heel-off: the source's pitch faded in
+    p0 = p[0]
+    if p0 < -flat_below_rad and i_flat > 0:
+        # heel strike: from the touch-down pitch down to flat on a quintic in time, no faster than the
+        # source and than max_rate_samples per radian allow: the forefoot lands without slapping
+        span = max(i_flat + half, int(np.ceil(1.875 * abs(p0) * max_rate_samples)))
+        span = max(1, min(span, i_off - half))
+        out = p * heel_off
+        out[:span] = p0 * (1.0 - fade(idx[:span] / span))
+        return out
+    foot_flat = fade((idx - (i_flat - half)) / (2 * half))
+    return p * (1.0 - foot_flat * (1.0 - heel_off))
 
 
 def _lowpass(x: np.ndarray, cutoff_hz: float, dt_s: float) -> np.ndarray:
@@ -268,7 +294,8 @@ def _stance_feet(spec, params, stances, yaw, pitch, force, flat_below, n, sagitt
             middle = slice(a + int(0.3 * (b - a)), max(a + int(0.6 * (b - a)), a + int(0.3 * (b - a)) + 1))
             sole_pitch = float(np.median(pitch[side][middle])) if b - a >= 10 else 0.0
             pitch_out[side][a:b] = _stance_pitch(pitch[side][a:b] - sole_pitch, flat_below,
-                                                 int(round(FLAT_FADE_S / dt_s)))
+                                                 int(round(FLAT_FADE_S / dt_s)),
+                                                 1.0 / (math.radians(MAX_ROLL_RATE_DEG_S) * dt_s))
             flat = np.abs(pitch_out[side][a:b]) < 1e-9
             idx = np.flatnonzero(flat)
             if len(idx) > 1:
