@@ -72,7 +72,7 @@ LOAD_LOWPASS_HZ = 8.0
 FLAT_FADE_S = 0.05
 #: Fastest a landed foot rolls from its heel to flat, deg/s (a person: ≈ 300°/s; the forefoot meets the
 #: ground at rest; the clip's own foot flattens faster, in one or two of its 1/30 s frames).
-MAX_ROLL_RATE_DEG_S = 400.0
+MAX_ROLL_RATE_DEG_S = 300.0
 
 #: Time over which a stance foot's sink follows its load spreading over the sole, s.
 SINK_SMOOTHING_S = 0.03
