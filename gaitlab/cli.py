@@ -124,8 +124,15 @@ def _version() -> str:
     return __version__
 
 
+def _one_line_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    """Warnings (a loader's interpolated gap, a zeroed constant column) as one line each."""
+    sys.stderr.write(f"gaitlab: warning: {message}\n")
+
+
 def main(argv: list[str] | None = None) -> int:
     os.environ.setdefault("MPLBACKEND", "Agg")
+    import warnings
+    warnings.showwarning = _one_line_warning
     args = build_parser().parse_args(argv)
     from gaitlab.errors import GaitlabError
     try:
