@@ -150,8 +150,7 @@ def dev_file() -> Path:
 def test_dev_walk_with_path_named_columns_loads():
     path = dev_file()
     file_table = pd.read_csv(path, sep="\t", skiprows=6)
-    with pytest.warns(UserWarning, match="subtalar_angle"):
-        trial = load_opensim(path)
+    trial = load_opensim(path)
     assert trial.angles_rad.shape == (len(file_table), 12) and len(file_table) == 1350
     assert trial.time_s[0] == 0.0 and trial.time_s[-1] == pytest.approx(1.349, abs=1e-9)
     assert trial.meta["time_offset_s"] == pytest.approx(0.45, abs=1e-12)
@@ -163,9 +162,9 @@ def test_dev_walk_with_path_named_columns_loads():
     assert np.abs(trial.column("r_knee") - knee).max() < 1e-12 and np.degrees(trial.column("r_knee").max()) > 70
     ankle = np.radians(file_table["/jointset/ankle_l/ankle_angle_l/value"].to_numpy())
     assert np.abs(trial.column("l_ankle_pitch") - ankle).max() < 1e-12
-    # the locked subtalar joints (constant 0) are zeroed with a warning each
+    # the locked subtalar joints (constant 0, already neutral) are recorded, with nothing to warn of
     assert trial.meta["constant_columns_zeroed"] == {"subtalar_angle_l": 0.0, "subtalar_angle_r": 0.0}
-    assert sum("subtalar_angle" in w and "constant" in w for w in trial.meta["warnings"]) == 2
+    assert not any("subtalar_angle" in w for w in trial.meta["warnings"])
     assert np.all(trial.column("l_ankle_roll") == 0.0) and trial.meta["filled_with_zeros"] == []
     # pelvis orientation present: compensation on by default
     assert trial.meta["pelvis_compensation"] is True and trial.meta["pelvis_compensation_source"] == "auto"
@@ -173,8 +172,7 @@ def test_dev_walk_with_path_named_columns_loads():
 
 def test_dev_walk_pelvis_compensation_adds_the_pelvis_tilt_to_hip_flexion():
     path = dev_file()
-    with pytest.warns(UserWarning):
-        on, off = load_opensim(path), load_opensim(path, pelvis_compensation=False)
+    on, off = load_opensim(path), load_opensim(path, pelvis_compensation=False)
     tilt = np.radians(pd.read_csv(path, sep="\t", skiprows=6)["/jointset/ground_pelvis/pelvis_tilt/value"].to_numpy())
     assert off.meta["pelvis_compensation"] is False
     for side in "lr":  # tilt -1.9..2.4 deg, list up to 5.5 deg: world flexion = hip flexion + tilt, within 1 deg

@@ -315,6 +315,8 @@ def validated_columns(
                 continue
             meta["constant_columns_zeroed"][name] = value
             numeric[name] = np.zeros_like(values)
+            if abs(value) < CONSTANT_PTP:  # already 0 (a locked joint at neutral): recorded, nothing to warn of
+                continue
             _warn(meta, f"{source}: column {name!r} is constant at {value:g} {unit} over the whole trial "
                         "(a coordinate locked in the model): taken as 0 rad; pass --keep-constant "
                         "(keep_constant=True) to replay it as given")
