@@ -1,6 +1,6 @@
 """Body specification of the Wilson biped: segment lengths, masses, joints, contact spheres.
 
-Frames and conventions (see DESIGN.md): world x forward, y left, z up. In the neutral
+Frames and conventions (see docs/design.md): world x forward, y left, z up. In the neutral
 posture every link frame is parallel to the trunk frame. The trunk frame sits at the
 pelvis centre (midpoint of the two hip centres). Hip axes intersect at the hip centre,
 ankle axes at the ankle centre; the sole is ``ankle_height_m`` below the ankle centre.

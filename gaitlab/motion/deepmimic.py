@@ -22,7 +22,7 @@ Conversion (Euler sequences of :mod:`gaitlab.motion.trial`, intrinsic):
   world-upright, heading-aligned frame (``True``; ``None``, the default "auto", is on
   because every clip carries its root (pelvis) rotation: our trunk is held upright
   on the rig while the clip's pelvis tilts 3.5–6 deg, rolls ±4.5 deg and yaws ±7 deg;
-  DESIGN.md measured late touch-downs and large lateral trunk motion without it);
+  measured late touch-downs and large lateral trunk motion without it);
 - knee flexion = −(clip knee angle);
 - ankle: pitch -> roll (``"YXZ"``); the remaining foot yaw about the shank has no joint
   on Wilson and is dropped (its range is reported in ``meta["ankle_residual_yaw_deg"]``).

@@ -5,7 +5,7 @@ clamped cubic spline through lift-off (height 0), the apex (``apex_m`` at mid-sw
 touch-down (height 0), zero vertical velocity at both ends. Horizontally the foot stays
 put for the first and last ``vertical_fraction`` of the swing (vertical-only lift-off and
 touch-down: after an instant support switch the old stance foot still carries load, and
-moving it sideways then makes the feet slip, DESIGN.md) and moves in between on a clamped
+moving it sideways then makes the feet slip) and moves in between on a clamped
 cubic with zero velocity at both ends. The foot orientation is not touched: it stays
 parallel to the ground. Units: m, s.
 """

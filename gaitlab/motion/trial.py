@@ -1,6 +1,6 @@
 """JointTrial: a time series of the 12 actuated joint angles that drives Wilson.
 
-Angles are in radians in DESIGN.md's clinical convention, columns in
+Angles are in radians in gaitlab's clinical convention (docs/design.md), columns in
 :data:`gaitlab.model.ACTUATED_JOINTS` order. Loaders (DeepMimic clip, OpenSim
 ``.mot``/``.sto``, CSV, C3D) all return a JointTrial, and they all pass their table
 through the one shared check :func:`validated_columns`.

@@ -11,7 +11,7 @@ is above the pelvis and the legs move). ``com_iterations`` fixed-point iteration
 trunk by the CoM error (whole-body CoM from the body spec's masses through the FK) so the
 whole-body CoM follows the plan (residual in :attr:`WalkPlan.com_residual_m`).
 
-Defaults follow DESIGN.md's measured prototype: step period 0.55 s, swing apex 5 cm, pelvis
+Defaults follow a measured prototype (docs/design.md): step period 0.55 s, swing apex 5 cm, pelvis
 0.72 m above the ground while walking (leg hip→sole 0.80 m), step width = hip width, trunk
 upright. The planners' support point (ZMP reference) is put ``support_point_forward_m`` ahead
 of the ankle, over the middle of the foot's contact spheres: with the reference under the

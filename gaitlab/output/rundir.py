@@ -1,4 +1,4 @@
-"""Run directories: the on-disk contract of one run (see DESIGN.md, "Outputs of a run").
+"""Run directories: the on-disk contract of one run (see docs/design.md, "Outputs of a run").
 
 ``runs/<experiment>/<run-id>/`` is created fresh for every run and never overwritten:
 the run id is a UTC timestamp plus a short random suffix, and the directory is made
