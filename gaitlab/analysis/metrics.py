@@ -141,6 +141,24 @@ def _nanmax_abs(x: np.ndarray) -> float:
     return float(x.max()) if len(x) else float("nan")
 
 
+def _window_percentages(t: np.ndarray, signals: GaitSignals, a: int, b: int) -> dict:
+    """Stance and double support over the analysed samples themselves, from the phases and the loaded masks.
+
+    Defined also for a trial too short for a complete stride (a single real walk of 1.3 s);
+    over many strides it approaches the stride-based figures.
+    """
+    loaded = signals.phase[a:b] != PHASE_S
+    raw = np.asarray(signals.foot_loaded[a:b], bool)
+    if len(loaded) == 0:
+        return {}
+    names = ("left", "right")
+    return {"start_s": float(t[a]), "end_s": float(t[b - 1]),
+            "stance_pct": {n: 100.0 * float(loaded[:, i].mean()) for i, n in enumerate(names)},
+            "loaded_stance_pct": {n: 100.0 * float(raw[:, i].mean()) for i, n in enumerate(names)},
+            "double_support_pct": 100.0 * float(loaded.all(axis=1).mean()),
+            "loaded_double_support_pct": 100.0 * float(raw.all(axis=1).mean())}
+
+
 def common_metrics(log: SimLog, signals: GaitSignals, skip_s: float = 0.0,
                    stride_window_s: tuple[float, float] | None = None) -> dict:
     """The common ``metrics.json`` keys (gait, zmp, cog, torque, slip, rig) of a run.
@@ -159,7 +177,8 @@ def common_metrics(log: SimLog, signals: GaitSignals, skip_s: float = 0.0,
     ``loaded_stance_pct`` (from the raw loaded mask, any sphere above the threshold, over the
     same strides: the cross-check of the phases), strides, stride time, phase sequences; and
     ``double_support_pct`` (phases) with ``loaded_double_support_pct`` (loaded masks),
-    ``cadence_steps_per_min``, ``step_length_m`` and ``step_width_m``: the clinical (full)
+    ``window``: stance and double support over the analysed samples themselves (defined for
+    trials shorter than a stride), ``cadence_steps_per_min``, ``step_length_m`` and ``step_width_m``: the clinical (full)
     step width, the lateral distance between consecutive opposite feet's mid-stance CoPs
     (not the half width from the line of progression to one foot). Returns plain Python
     values (NaN → None).
@@ -188,7 +207,8 @@ def common_metrics(log: SimLog, signals: GaitSignals, skip_s: float = 0.0,
     gait_out = {**sides, "double_support_pct": gait.double_support_pct(signals.phase != PHASE_S, hs),
                 "loaded_double_support_pct": gait.double_support_pct(signals.foot_loaded, hs),
                 "cadence_steps_per_min": gait.cadence_steps_per_min(stride_times),
-                "step_length_m": length_m, "step_width_m": width_m}
+                "step_length_m": length_m, "step_width_m": width_m,
+                "window": _window_percentages(t, signals, g0, g1)}
 
     zc, zm = signals.zmp_contact_in_world_m[i0:], signals.zmp_model_in_world_m[i0:]
     loaded = np.all(np.isfinite(zc), axis=1)
