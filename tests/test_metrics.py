@@ -49,7 +49,7 @@ def test_common_metrics_keys_values_and_json(walk):
     m = common_metrics(log, sig)
     json.dumps(m, allow_nan=False)
     assert set(m) == {"gait", "zmp", "cog", "torque", "slip"}  # no rig on a free-floating log
-    assert set(m["gait"]) == {"left", "right", "double_support_pct", "loaded_double_support_pct",
+    assert set(m["gait"]) == {"left", "right", "double_support_pct", "loaded_double_support_pct", "window",
                               "cadence_steps_per_min", "step_length_m", "step_width_m"}
     assert set(m["gait"]["left"]) == SIDE_KEYS == set(m["gait"]["right"])
     assert set(m["zmp"]) == {"support_fraction", "lateral_rms_m", "model_vs_contact_rms_m"}
