@@ -418,7 +418,7 @@ def _solve_trunk(legs: _Legs, q_ref, stance_id, stances, footholds, offset_world
     d2 = sp.diags([np.ones(n - 2), -2.0 * np.ones(n - 2), np.ones(n - 2)], [0, 1, 2], shape=(n - 2, n)) / dt_s**2
     target = np.zeros((n - 2, 3))
     target[flight[1:-1], 2] = -params.gravity_m_s2
-    reach_weight = 30.0  # rad per m beyond the soft band: the legs stay within reach
+    reach_weight = 300.0  # rad per m beyond the soft band: the legs stay within reach
     lock = np.array([j in SAGITTAL_LOCKS for j in LEG_JOINTS]) if sagittal else np.zeros(6, bool)
     smooth_rows = [lam * (d2 @ sp.csr_matrix((np.ones(n), (np.arange(n), 3 * np.arange(n) + a)), shape=(n, n_var)))
                    for a in range(3)]
