@@ -586,26 +586,125 @@ def comparison_table(comparison: dict, lock) -> str:
 
 
 # ------------------------------------------------------------------ experiment 1
-def experiment_1(*, steps: int = 12, step_length_m: float | None = None, step_period_s: float | None = None,
-                 pattern: str = "lipm", preset_name: str = "wilson", out=None, runs_root=RUNS_ROOT,
+#: Experiment 1's default walk: 20 steps of 0.3 m every 0.5 s (0.6 m/s, 120 steps/min).
+WALK_STEPS = 20
+WALK_STEP_LENGTH_M = 0.3
+WALK_STEP_PERIOD_S = 0.5
+#: The walk's stabilizer (:class:`gaitlab.sim.BalanceFeedback`): DCM tracking at this rate, 1/s
+#: (horizontal CoM gains from :func:`gaitlab.sim.dcm_gains`) ...
+BALANCE_DCM_RATE_PER_S = 4.0
+#: ... the CoM height held by the legs' own impedance plus this, N/m and N·s/m ...
+BALANCE_VERTICAL_STIFFNESS_N_M = 1.0e4
+BALANCE_VERTICAL_DAMPING_N_S_M = 1.0e3
+#: ... and the trunk's orientation (roll, pitch, yaw), N·m/rad and N·m·s/rad.
+BALANCE_ORIENTATION_STIFFNESS_NM_RAD = (1500.0, 1500.0, 300.0)
+BALANCE_ORIENTATION_DAMPING_NM_S_RAD = (150.0, 150.0, 30.0)
+
+
+def walk_balance(plan, ff, body_mass_kg: float, gravity_m_s2: float):
+    """The walk's :class:`gaitlab.sim.BalanceFeedback` (gains above) on the feed-forward's plan."""
+    from gaitlab.sim import BalanceFeedback, dcm_gains
+    n = len(plan.time_s)
+    k_xy, d_xy = dcm_gains(body_mass_kg, float(plan.parameters["com_height_m"]), BALANCE_DCM_RATE_PER_S, gravity_m_s2)
+    return BalanceFeedback(
+        com_in_world_m=ff.com_in_world_m, com_velocity_in_world_m_s=ff.com_velocity_in_world_m_s,
+        trunk_quaternion_xyzw=np.tile(plan.initial_trunk_quaternion_xyzw, (n, 1)),
+        trunk_angular_velocity_rad_s=np.zeros((n, 3)), wrench_jacobian_t=ff.wrench_jacobian_t,
+        com_stiffness_n_m=np.array([k_xy, k_xy, BALANCE_VERTICAL_STIFFNESS_N_M]),
+        com_damping_n_s_m=np.array([d_xy, d_xy, BALANCE_VERTICAL_DAMPING_N_S_M]),
+        orientation_stiffness_nm_rad=np.array(BALANCE_ORIENTATION_STIFFNESS_NM_RAD),
+        orientation_damping_nm_s_rad=np.array(BALANCE_ORIENTATION_DAMPING_NM_S_RAD))
+
+
+def experiment_1(*, steps: int = WALK_STEPS, step_length_m: float | None = None, step_period_s: float | None = None,
+                 pattern: str = "preview", preset_name: str = "wilson", out=None, runs_root=RUNS_ROOT,
                  params: SimParams | None = None, settle_s: float = 0.3, height_m: float = 1.75,
-                 mass_kg: float = 75.0) -> RunResult:
-    """Experiment 1: a 3D-LIPM (or preview-control) walk through the closed-form IK, free trunk (§3.1)."""
+                 mass_kg: float = 75.0, balance: bool = True, push=None) -> RunResult:
+    """Experiment 1: a walking pattern (preview control or the thesis's 3D-LIPM) through the closed-form
+    IK on the free biped (§3.1).
+
+    On the impedance servo (default) the joints get the plan's inverse dynamics under its own
+    contact forces (:func:`gaitlab.motion.feedforward.walk_feedforward`) and the stabilizer
+    :func:`walk_balance` (``balance=False`` leaves it out); the plan's stand phase is the
+    settling (the body starts in the plan's first posture, its feet sunk as planned). On the
+    motor servo (``SimParams(servo="motor")``) the thesis's stiff position motor tracks the
+    angles alone, settling ``settle_s`` first. ``push`` = (time s, duration s, force (3,) N)
+    pushes the trunk (a disturbance for the stabilizer's tests).
+    """
     from gaitlab.motion.walk import plan_walk, steady_stride_window_s
-    params = params or SimParams(servo="motor")  # the walk has no feed-forward yet: the thesis's stiff motor
+    params = params or SimParams()
     spec = preset(preset_name, height_m, mass_kg)
-    options = {k: v for k, v in (("step_length_m", step_length_m), ("step_period_s", step_period_s)) if v is not None}
-    plan = plan_walk(spec, pattern=pattern, steps=steps, dt_s=params.dt_s, **options)
+    step_length_m = WALK_STEP_LENGTH_M if step_length_m is None else step_length_m
+    step_period_s = WALK_STEP_PERIOD_S if step_period_s is None else step_period_s
+    plan = plan_walk(spec, pattern=pattern, steps=steps, dt_s=params.dt_s, step_length_m=step_length_m,
+                     step_period_s=step_period_s, contact_stiffness_n_m=params.contact_stiffness_n_m,
+                     toe_stiffness_nm_rad=params.toe_stiffness_nm_rad)
     urdf = urdf_for(spec, rig=False)
-    sim_def = Simulation(lambda: Simulator(spec, urdf, rig=False, params=params), plan.q_rad, plan.qd_rad_s,
-                         plan.q_rad[0], settle_s=settle_s, clearance_m=0.0,
-                         trunk_xy_m=tuple(plan.initial_trunk_position_in_world_m[:2]))
-    config = {"pattern": pattern, "plan": plan.parameters, "sim": params.to_dict(), "urdf": str(urdf)}
+    ff = None
+    make = lambda: Simulator(spec, urdf, rig=False, params=params)  # noqa: E731
+    if push is not None:
+        make = lambda: _PushedSimulator(spec, urdf, rig=False, params=params, push=push)  # noqa: E731
+    if params.servo == "impedance":
+        from gaitlab.model.dynamics import BodyModel
+        from gaitlab.motion.feedforward import walk_feedforward
+        model = BodyModel(urdf, rig=False)
+        ff = walk_feedforward(plan, model, gravity_m_s2=params.gravity_m_s2)
+        feedback = walk_balance(plan, ff, model.body_mass_kg, params.gravity_m_s2) if balance else None
+        sim_def = Simulation(make, plan.q_rad, plan.qd_rad_s, plan.q_rad[0], settle_s=0.0, tau_ff_nm=ff.tau_nm,
+                             trunk_feedback=feedback, trunk_start_m=plan.trunk_position_in_world_m[0],
+                             trunk_velocity_start_m_s=np.zeros(3))
+    else:
+        sim_def = Simulation(make, plan.q_rad, plan.qd_rad_s, plan.q_rad[0], settle_s=settle_s, clearance_m=0.0,
+                             trunk_xy_m=tuple(plan.initial_trunk_position_in_world_m[:2]))
+    config = {"pattern": pattern, "plan": plan.parameters, "sim": params.to_dict(), "urdf": str(urdf),
+              "balance": _balance_config(plan, params, spec.total_mass_kg()) if ff is not None and balance else None,
+              "push": None if push is None else {"time_s": push[0], "duration_s": push[1],
+                                                 "force_n": list(map(float, push[2]))}}
     return execute("experiment-1", spec, sim_def, config, out=out, runs_root=runs_root,
-                   extra_metrics=lambda log, signals: walk_metrics(spec, plan, urdf, log, signals),
+                   extra_metrics=lambda log, signals: walk_metrics(spec, plan, urdf, log, signals, ff),
                    extra_states=lambda log: _plan_states(plan, log.n_filled),
                    extra_figures=lambda folder, log, signals: _walk_figures(folder, plan, log, signals),
-                   stride_window_s=steady_stride_window_s(plan))  # launch and stop strides left out
+                   stride_window_s=steady_stride_window_s(plan), params=params)  # launch and stop strides left out
+
+
+def _balance_config(plan, params: SimParams, body_mass_kg: float) -> dict:
+    from gaitlab.sim import dcm_gains
+    k_xy, d_xy = dcm_gains(body_mass_kg, float(plan.parameters["com_height_m"]), BALANCE_DCM_RATE_PER_S,
+                           params.gravity_m_s2)
+    return {"method": "DCM tracking + trunk orientation PD, a wrench about the CoM through the stance legs' "
+                      "spatial Jacobians at their CoPs, split by load share",
+            "dcm_rate_per_s": BALANCE_DCM_RATE_PER_S,
+            "com_stiffness_xy_n_m": k_xy, "com_damping_xy_n_s_m": d_xy, "vertical_stiffness_n_m": BALANCE_VERTICAL_STIFFNESS_N_M,
+            "vertical_damping_n_s_m": BALANCE_VERTICAL_DAMPING_N_S_M,
+            "orientation_stiffness_nm_rad": list(BALANCE_ORIENTATION_STIFFNESS_NM_RAD),
+            "orientation_damping_nm_s_rad": list(BALANCE_ORIENTATION_DAMPING_NM_S_RAD),
+            "com_height_m": float(plan.parameters["com_height_m"])}
+
+
+class _PushedSimulator(Simulator):
+    """A :class:`Simulator` whose trunk is pushed by ``push`` = (start s, duration s, force (3,) N), world frame,
+    at the trunk's CoM, counted from the first step of :meth:`run`."""
+
+    def __init__(self, *args, push, **kwargs):
+        super().__init__(*args, **kwargs)
+        self._push = (float(push[0]), float(push[1]), np.asarray(push[2], float))
+        self._step = None
+
+    def run(self, *args, **kwargs):
+        self._step = 0
+        try:
+            return super().run(*args, **kwargs)
+        finally:
+            self._step = None
+
+    def _command(self, *args, **kwargs):
+        if self._step is not None:
+            start, duration, force = self._push
+            t = self._step * self.params.dt_s
+            if start <= t < start + duration:
+                self.apply_trunk_force(force)
+            self._step += 1
+        return super()._command(*args, **kwargs)
 
 
 def _plan_states(plan, n: int) -> dict:
@@ -621,8 +720,60 @@ def _walk_figures(folder: Path, plan, log: SimLog, signals) -> list:
     return walk_figures.write_walk_figures(folder, plan, log, signals)
 
 
-def walk_metrics(spec: BodySpec, plan, urdf: Path, log: SimLog, signals) -> dict:
-    """Experiment 1's own metrics: steps completed, fall, IK against the URDF, tracking of the plan."""
+#: Touch-down window for the touch-down torque peaks: from this long before a planned touch-down ...
+TOUCHDOWN_BEFORE_S = 0.01
+#: ... to this long after it, s.
+TOUCHDOWN_AFTER_S = 0.06
+
+
+def _rms_distance(a: np.ndarray, b: np.ndarray, mask: np.ndarray) -> float | None:
+    ok = mask & np.all(np.isfinite(a), axis=1) & np.all(np.isfinite(b), axis=1)
+    return float(np.sqrt(np.mean(np.sum((a[ok] - b[ok]) ** 2, axis=1)))) if ok.any() else None
+
+
+def touchdown_torque_ratios(plan, torque_nm: np.ndarray, dt_s: float, window_s: tuple[float, float]) -> dict:
+    """Per leg joint: the largest |τ| within touch-down windows over the largest |τ| in the rest of stance.
+
+    For each planned touch-down inside ``window_s`` (s) the landing leg's torques from
+    TOUCHDOWN_BEFORE_S before to TOUCHDOWN_AFTER_S after it; stance is the leg's planned
+    stance (``plan.feet.stance``, or not swinging) outside those windows. Returns
+    ``{joint: ratio}`` over LEG_JOINTS (both legs pooled) and ``"max"``; N·m / N·m.
+    """
+    n = len(torque_nm)
+    t = np.arange(n) * dt_s
+    in_window = (t >= window_s[0]) & (t <= window_s[1])
+    stance = plan.feet.stance[:n] if plan.feet is not None else np.ones((n, 2), bool)
+    if plan.feet is None:
+        for sw in plan.swings:
+            stance[(t > sw.start_s) & (t < sw.end_s), sw.side] = False
+    touch = np.zeros((n, 2), bool)
+    for sw in plan.swings:
+        if window_s[0] <= sw.end_s <= window_s[1]:
+            touch[(t >= sw.end_s - TOUCHDOWN_BEFORE_S) & (t <= sw.end_s + TOUCHDOWN_AFTER_S), sw.side] = True
+    out = {}
+    for j, joint in enumerate(LEG_JOINTS):
+        peaks_td, peaks_st = [0.0], [0.0]
+        for k in range(2):
+            tau = np.abs(torque_nm[:, 6 * k + j])
+            if np.any(touch[:, k]):
+                peaks_td.append(float(np.nanmax(tau[touch[:, k]])))
+            rest = stance[:, k] & ~touch[:, k] & in_window
+            if np.any(rest):
+                peaks_st.append(float(np.nanmax(tau[rest])))
+        out[joint] = max(peaks_td) / max(max(peaks_st), 1e-9)
+    out["max"] = max(out.values())
+    return out
+
+
+def walk_metrics(spec: BodySpec, plan, urdf: Path, log: SimLog, signals, ff=None) -> dict:
+    """Experiment 1's own metrics: steps completed, fall, IK against the URDF, tracking of the plan.
+
+    ZMP against the plan: the measured (contact) ZMP against the plan's ZMP (the point-mass
+    ZMP of the CoM plan: where the feed-forward puts the plan's ground force), RMS over the
+    whole run, over the walk (single and double support phases of the plan), and over its
+    single and its (walking) double support separately; and against the planner's reference.
+    """
+    from gaitlab.motion.walk import steady_stride_window_s
     from gaitlab.sim import forward_kinematics
     n = log.n_filled
     # Touch-downs planned: the support switching to a foot; completed when the run got past them.
@@ -635,21 +786,49 @@ def walk_metrics(spec: BodySpec, plan, urdf: Path, log: SimLog, signals) -> dict
     rows = np.arange(0, len(plan.q_rad), 10)
     fk = forward_kinematics(urdf, plan.q_rad[rows], trunk_origin_in_world_m=plan.trunk_position_in_world_m[rows])
     errors = []
-    for i, link in enumerate(("l_foot", "r_foot")):  # planned feet are flat: the ankle is above the sole point
-        planned_ankle = plan.foot_position_in_world_m[rows, i] + np.array([0.0, 0.0, spec.ankle_height_m])
+    for i, link in enumerate(("l_foot", "r_foot")):
+        if plan.feet is not None:
+            planned_ankle = plan.feet.ankle_in_world_m[rows, i]
+        else:  # flat feet: the ankle is above the sole point
+            planned_ankle = plan.foot_position_in_world_m[rows, i] + np.array([0.0, 0.0, spec.ankle_height_m])
         errors.append(np.linalg.norm(fk[link][0] - planned_ankle, axis=1))
     ik_error = float(np.max(errors))
     com, plan_com = signals.com_in_world_m[:n], plan.com_plan_in_world_m[:n]
     zmp, ref = signals.zmp_contact_in_world_m[:n], plan.zmp_reference_in_world_m[:n]
-    ok = np.all(np.isfinite(zmp), axis=1)
-    walking = np.isin(np.asarray(plan.phase[:n]), ("single_left", "single_right", "double"))
+    planned = plan.zmp_plan_in_world_m[:n]
+    everywhere = np.ones(n, bool)
+    phase = np.asarray(plan.phase[:n]).astype(str)
+    single = np.char.startswith(phase, "single_")
+    double = phase == "double"
+    walking = single | double
     y = com[walking, 1] if walking.any() else com[:, 1]
-    return {"walk": {
-        "pattern": plan.pattern, "steps_planned": int(len(touchdowns)), "steps_completed": steps_completed,
+    window = steady_stride_window_s(plan)
+    t = log.time_s[:n]
+    steady = (t >= window[0]) & (t <= window[1])
+    speed = None
+    if steady.sum() > 2:
+        speed = float((com[steady][-1, 0] - com[steady][0, 0]) / (t[steady][-1] - t[steady][0]))
+    out = {
+        "pattern": plan.pattern, "feet": plan.parameters.get("feet", "flat"),
+        "steps_planned": int(len(touchdowns)), "steps_completed": steps_completed,
         "fell": fell, "ik_fk_max_error_m": ik_error,
         "com_tracking_rms_m": float(np.sqrt(np.mean(np.sum((com - plan_com) ** 2, axis=1)))),
         "com_tracking_rms_xy_m": [float(np.sqrt(np.mean((com[:, a] - plan_com[:, a]) ** 2))) for a in (0, 1)],
-        "zmp_vs_plan_rms_m": float(np.sqrt(np.mean(np.sum((zmp[ok] - ref[ok]) ** 2, axis=1)))) if ok.any() else None,
+        "zmp_vs_plan_rms_m": _rms_distance(zmp, planned, everywhere),
+        "zmp_vs_plan_walking_rms_m": _rms_distance(zmp, planned, walking),
+        "zmp_vs_plan_single_support_rms_m": _rms_distance(zmp, planned, single),
+        "zmp_vs_plan_double_support_rms_m": _rms_distance(zmp, planned, double),
+        "zmp_vs_reference_rms_m": _rms_distance(zmp, ref, everywhere),
         "lateral_cog_amplitude_m": float((np.max(y) - np.min(y)) / 2) if len(y) else None,
         "plan_com_residual_m": float(plan.com_residual_m),
-    }}
+        "forward_speed_m_s": speed, "planned_forward_speed_m_s": float(
+            plan.parameters["step_length_m"] / plan.parameters["step_period_s"]),
+    }
+    if np.all(np.isfinite(log.torque_nm[:n, :12])):
+        out["touchdown_torque_ratio"] = touchdown_torque_ratios(plan, log.torque_nm[:n, :12], log.dt_s, window)
+    if ff is not None:
+        weight = float(log.total_mass_kg * log.gravity_m_s2)
+        out["plan_peak_vertical_force_bw"] = float(ff.foot_force_in_world_n[:, :, 2].sum(axis=1).max() / weight)
+        out["plan_residual_moment_rms_nm"] = np.sqrt(np.mean(ff.base_residual[:, 3:] ** 2, axis=0)).tolist()
+        out["feedforward_peak_abs_nm"] = dict(zip(ACTUATED_JOINTS, np.abs(ff.tau_nm).max(axis=0).tolist()))
+    return {"walk": out}

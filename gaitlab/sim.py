@@ -214,6 +214,81 @@ class TrunkFeedback:
     damping_n_s_m: np.ndarray
 
 
+@dataclass(frozen=True)
+class BalanceFeedback:
+    """A free biped's balance: a wrench on the body about its CoM, held by the stance legs.
+
+    Each step the servo adds ``τ_fb = W[k] (f, m)`` to the joint torques, with
+
+    - ``f = K_c (c*[k] − c) + D_c (ċ*[k] − ċ)``: the whole-body CoM ``c`` (measured from
+      the links' CoMs and masses) pulled to its plan. With ``K_c = M ω (ω + k_ξ)`` and
+      ``D_c = M (ω + k_ξ)`` horizontally (ω = √(g / z_c)) this is DCM tracking (Englsberger
+      et al. 2015): the divergent component ``ξ = c + ċ / ω`` returns to its plan at the rate
+      ``k_ξ`` by moving the centre of pressure by ``(1 + k_ξ / ω)(ξ − ξ*)`` (see
+      :func:`dcm_gains`).
+    - ``m = K_R e_R + D_R (ω*[k] − ω)``: the trunk's orientation error ``e_R`` (rotation
+      vector from the measured to the planned orientation, world axes) and angular velocity.
+    - ``W[k]`` (12, 6) splits the wrench between the stance feet by load share: a force at
+      each centre of pressure and a couple, held by the legs' spatial Jacobians
+      (:func:`gaitlab.motion.feedforward.walk_feedforward`). The moments end up as ankle
+      torques (the centre of pressure moves) and hip torques (the trunk turns back).
+
+    Attributes
+    ----------
+    com_in_world_m, com_velocity_in_world_m_s : (N, 3) planned whole-body CoM, m, m/s.
+    trunk_quaternion_xyzw : (N, 4) planned trunk orientation; trunk_angular_velocity_rad_s : (N, 3).
+    wrench_jacobian_t : (N, 12, 6) the maps, m and 1.
+    com_stiffness_n_m, com_damping_n_s_m : (3,) per world axis, N/m, N·s/m.
+    orientation_stiffness_nm_rad, orientation_damping_nm_s_rad : (3,) per world axis, N·m/rad, N·m·s/rad.
+    """
+
+    com_in_world_m: np.ndarray
+    com_velocity_in_world_m_s: np.ndarray
+    trunk_quaternion_xyzw: np.ndarray
+    trunk_angular_velocity_rad_s: np.ndarray
+    wrench_jacobian_t: np.ndarray
+    com_stiffness_n_m: np.ndarray
+    com_damping_n_s_m: np.ndarray
+    orientation_stiffness_nm_rad: np.ndarray
+    orientation_damping_nm_s_rad: np.ndarray
+
+    def wrench(self, k: int, com_m, com_velocity_m_s, quaternion_xyzw, angular_velocity_rad_s) -> np.ndarray:
+        """(6,) the feedback wrench (N, N·m) at step ``k`` for a measured state."""
+        force = (self.com_stiffness_n_m * (self.com_in_world_m[k] - com_m)
+                 + self.com_damping_n_s_m * (self.com_velocity_in_world_m_s[k] - com_velocity_m_s))
+        moment = (self.orientation_stiffness_nm_rad * orientation_error_rad(self.trunk_quaternion_xyzw[k],
+                                                                           quaternion_xyzw)
+                  + self.orientation_damping_nm_s_rad * (self.trunk_angular_velocity_rad_s[k] - angular_velocity_rad_s))
+        return np.concatenate([force, moment])
+
+
+def dcm_gains(mass_kg: float, com_height_m: float, rate_per_s: float,
+              gravity_m_s2: float = 9.81) -> tuple[float, float]:
+    """Horizontal CoM stiffness (N/m) and damping (N·s/m) of DCM tracking at ``rate_per_s`` (1/s).
+
+    ``ξ̇ = ω (ξ − p)``; moving the CoP by ``Δp = (1 + k/ω) Δξ`` gives ``Δξ̇ = −k Δξ``; the CoP shift is
+    a horizontal force ``−M ω² Δp`` on the CoM, i.e. ``−M ω (ω + k) Δc − M (ω + k) Δċ``.
+    """
+    omega = math.sqrt(gravity_m_s2 / com_height_m)
+    return mass_kg * omega * (omega + rate_per_s), mass_kg * (omega + rate_per_s)
+
+
+def orientation_error_rad(target_xyzw, measured_xyzw) -> np.ndarray:
+    """(3,) rotation vector (rad, world axes) that turns ``measured`` into ``target`` (both x, y, z, w)."""
+    x1, y1, z1, w1 = target_xyzw
+    x2, y2, z2, w2 = -measured_xyzw[0], -measured_xyzw[1], -measured_xyzw[2], measured_xyzw[3]  # inverse
+    # q = target ⊗ measured⁻¹
+    w = w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2
+    v = np.array([w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2, w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
+                  w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2])
+    if w < 0:
+        v, w = -v, -w
+    sin_half = float(np.linalg.norm(v))
+    if sin_half < 1e-12:
+        return 2.0 * v
+    return v * (2.0 * math.atan2(sin_half, w) / sin_half)
+
+
 class Simulator:
     """Wilson in a PyBullet DIRECT world, free-floating or on the x/y/z rig.
 
@@ -521,8 +596,9 @@ class Simulator:
         """Track the targets (N, 12) step by step and log every step.
 
         ``tau_ff_nm`` (N, 12): the impedance servo's feed-forward torques (N·m), zero when
-        not given; ``trunk_feedback``: :class:`TrunkFeedback` on the trunk's path (impedance
-        servo only); the motor servo ignores both.
+        not given; ``trunk_feedback``: :class:`TrunkFeedback` on the trunk's path, or
+        :class:`BalanceFeedback` (a free biped's balance) (impedance servo only); the motor
+        servo ignores both.
         Returns the log (truncated to the steps simulated) and an outcome dict
         ``{"status": "ok"|fell|diverged|tracking_lost|interrupted, "reason", "step", "time_s", "wall_s"}``.
         ``progress(k)`` is called every 100 steps with the number of steps done.
@@ -551,6 +627,13 @@ class Simulator:
         last_check = -1
         self._min_contact_distance_m = 0.0
         feedback = trunk_feedback if self.params.servo == "impedance" else None
+        balance = None
+        if isinstance(feedback, BalanceFeedback):
+            balance, feedback = feedback, None
+            if np.shape(balance.wrench_jacobian_t) != (n, 12, 6) or np.shape(balance.com_in_world_m) != (n, 3):
+                raise InputError(f"balance feedback must cover the {n} steps: wrench_jacobian_t (N, 12, 6), com (N, 3)")
+            tau_ff_nm = tau_ff_nm.copy()
+            balance_state = self._balance_state()
         if feedback is not None:
             if np.shape(feedback.jacobian_t) != (n, 12, 3) or np.shape(feedback.position_in_world_m) != (n, 3):
                 raise InputError(f"trunk feedback must cover the {n} steps: jacobian_t (N, 12, 3), position (N, 3)")
@@ -566,12 +649,16 @@ class Simulator:
                     force = (stiffness * (feedback.position_in_world_m[k] - trunk_position)
                              + damping * (feedback.velocity_in_world_m_s[k] - trunk_velocity))
                     ff = ff + feedback.jacobian_t[k] @ force
+                if balance is not None:
+                    ff = ff + balance.wrench_jacobian_t[k] @ balance.wrench(k, *balance_state)
                 tau = self._command(q_target_rad[k], qd_target_rad_s[k], state, ff)
                 pb.stepSimulation(physicsClientId=c)
                 self._read_state(log, k, tau)
                 state = (log.q_rad[k], log.qd_rad_s[k])
                 trunk_position = log.link_com_position_in_world_m[k, 0]
                 trunk_velocity = log.link_com_velocity_in_world_m_s[k, 0]
+                if balance is not None:
+                    balance_state = self._balance_state_from_log(log, k)
                 log.n_filled = k + 1
                 if limits is not None and k % limits.check_every == 0:
                     fault, over_since = self._check(log, k, start_height, limits, over_since, last_check)
@@ -601,6 +688,25 @@ class Simulator:
         log = log.truncated()
         self._post_process(log)
         return log, outcome
+
+    def apply_trunk_force(self, force_in_world_n) -> None:
+        """Push the trunk at its CoM with ``force_in_world_n`` (3,) N for the next step (a disturbance)."""
+        link = -1 if self.trunk_is_base else self.link_index["trunk"]
+        pb.applyExternalForce(self.robot, link, [float(f) for f in force_in_world_n],
+                              self._trunk_com_position().tolist(), pb.WORLD_FRAME, physicsClientId=self.client)
+
+    def _balance_state_from_log(self, log: SimLog, k: int) -> tuple:
+        """(CoM m, CoM velocity m/s, trunk quaternion, trunk angular velocity rad/s) from log row k."""
+        m = self.link_mass_kg
+        total = m.sum()
+        return (m @ log.link_com_position_in_world_m[k] / total, m @ log.link_com_velocity_in_world_m_s[k] / total,
+                log.link_orientation_xyzw[k, 0], log.link_angular_velocity_in_world_rad_s[k, 0])
+
+    def _balance_state(self) -> tuple:
+        """The :meth:`_balance_state_from_log` tuple read from PyBullet now."""
+        scratch = self.new_log(1)
+        self._read_state(scratch, 0, np.zeros(14))
+        return self._balance_state_from_log(scratch, 0)
 
     def trunk_origin_in_world_m(self) -> np.ndarray:
         """(3,) the trunk frame origin (pelvis centre) now, m."""
@@ -851,5 +957,6 @@ def bare_step_cost_us(urdf_path: Path, spec: BodySpec, n_steps: int = 2000, para
         return float(np.median(times) * 1e6)
 
 
-__all__ = ["BODY_LINKS", "FaultLimits", "SimParams", "Simulator", "TrunkFeedback", "torque_limits_nm",
+__all__ = ["BODY_LINKS", "BalanceFeedback", "FaultLimits", "SimParams", "Simulator", "TrunkFeedback",
+           "dcm_gains", "orientation_error_rad", "torque_limits_nm",
            "bare_step_cost_us", "forward_kinematics"]

@@ -186,6 +186,29 @@ class BodyModel:
                 out[k, i] = linear
         return out
 
+    def spatial_jacobians(self, configurations: np.ndarray, links: tuple[str, ...],
+                          points_in_world_m: np.ndarray) -> np.ndarray:
+        """(N, L, 6, 14) Jacobians of points fixed in links w.r.t. the 14 joints: rows linear velocity
+        of the point (m/rad) then angular velocity of the link (rad/rad), world axes.
+
+        As :meth:`point_jacobians` (trunk's own degrees of freedom left out), with the link's
+        angular velocity: ``τ = −Jᵀ (f, m)`` holds a ground force ``f`` at the point and a couple
+        ``m`` on the link against a fixed trunk.
+        """
+        pin = _pin()
+        m, d = self.model, self.data
+        ids = [self._frame_id(link) for link in links]
+        out = np.empty((len(configurations), len(links), 6, len(ALL_JOINTS)))
+        for k, q in enumerate(configurations):
+            pin.computeJointJacobians(m, d, q)
+            pin.updateFramePlacements(m, d)
+            for i, f in enumerate(ids):
+                jac = pin.getFrameJacobian(m, d, f, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)[:, self._vi]
+                r = points_in_world_m[k, i] - d.oMf[f].translation
+                out[k, i, :3] = jac[:3] - np.cross(r[:, None], jac[3:], axis=0)
+                out[k, i, 3:] = jac[3:]
+        return out
+
     # ---------------------------------------------------------------- dynamics
     def inverse_dynamics(self, configurations: np.ndarray, velocities: np.ndarray, accelerations: np.ndarray,
                          contacts: tuple[ContactForce, ...] = ()) -> np.ndarray:

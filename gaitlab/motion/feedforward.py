@@ -174,4 +174,105 @@ def standing_feedforward(model: BodyModel, spec: BodySpec, q_rad: np.ndarray, tr
     return model.joint_torques(generalized)[0], model.base_forces(generalized)[0], jacobian_t
 
 
-__all__ = ["FeedForward", "feedforward", "planned_com", "standing_feedforward"]
+@dataclass(frozen=True)
+class WalkFeedForward:
+    """Planned dynamics of a walk (experiment 1).
+
+    Attributes
+    ----------
+    tau_nm : (N, 12) feed-forward joint torques, N·m (ACTUATED_JOINTS order).
+    com_in_world_m, com_velocity_in_world_m_s : (N, 3) the plan's whole-body CoM (model), m, m/s.
+    foot_force_in_world_n : (N, 2, 3) the plan's ground force on each foot [left, right], N.
+    cop_in_world_m : (N, 2, 3) where each foot's force acts, m.
+    zmp_in_world_m : (N, 2) where the total acts (the planned ZMP), m.
+    base_residual : (N, 6) the trunk's residual wrench (force N, moment N·m, trunk axes): what the
+        plan's point-mass ground force leaves unexplained (the limbs' angular momentum).
+    wrench_jacobian_t : (N, 12, 6) joint torques of the stance legs per unit of a wrench (force N,
+        moment N·m, world axes, about the CoM) pushed on the body against the ground, each leg
+        weighted by its load share, m and 1.
+    """
+
+    tau_nm: np.ndarray
+    com_in_world_m: np.ndarray
+    com_velocity_in_world_m_s: np.ndarray
+    foot_force_in_world_n: np.ndarray
+    cop_in_world_m: np.ndarray
+    zmp_in_world_m: np.ndarray
+    base_residual: np.ndarray
+    wrench_jacobian_t: np.ndarray
+
+
+def _skew(v: np.ndarray) -> np.ndarray:
+    out = np.zeros(v.shape[:-1] + (3, 3))
+    out[..., 0, 1], out[..., 0, 2], out[..., 1, 2] = -v[..., 2], v[..., 1], -v[..., 0]
+    out[..., 1, 0], out[..., 2, 0], out[..., 2, 1] = v[..., 2], -v[..., 1], v[..., 0]
+    return out
+
+
+def walk_feedforward(plan, model: BodyModel, *, gravity_m_s2: float = 9.81) -> WalkFeedForward:
+    """Feed-forward torques of a planned walk from the plan's own contact forces.
+
+    1. The ground force that moves the plan's whole-body CoM (pinocchio, free-flyer model):
+       ``F = M (c̈ + g)`` (vertical part ≥ 0).
+    2. It acts at the planned ZMP (the point-mass ZMP of the CoM plan): in single support on
+       the support foot; in double support split between the feet by the plan's load share
+       (the ZMP reference split by where it lies between the feet's reference points,
+       :func:`gaitlab.motion.rollover.plan_feet`), each part at its foot's reference point
+       shifted by the plan's ZMP minus its reference, so the parts sum to ``F`` at the ZMP.
+    3. Inverse dynamics (RNEA) of the free body moving as planned under those forces: the
+       12 joint torques are the feed-forward; the trunk's residual wrench is what the
+       point-mass force leaves unexplained.
+
+    The wrench map ``W`` (N, 12, 6) is the balance feedback's: a wrench (f, m) about the
+    CoM is split between the stance feet by load share, each part a force ``s f`` at its
+    CoP and a couple ``s (m − (p − c) × f)``, held by ``τ = −Jᵀ (force, couple)`` with the
+    foot's spatial Jacobian at the CoP (:meth:`BodyModel.spatial_jacobians`).
+
+    Parameters
+    ----------
+    plan : a :class:`gaitlab.motion.walk.WalkPlan` with rolling feet (``plan.feet``).
+    model : the free-flyer model (:class:`BodyModel` with ``rig=False``).
+    gravity_m_s2 : g, m/s².
+    """
+    from gaitlab.errors import InputError
+    if plan.feet is None:
+        raise InputError("walk feed-forward: the plan needs its feet planned (plan_walk(feet='rolling'))")
+    feet = plan.feet
+    dt = float(plan.time_s[1] - plan.time_s[0])
+    n = len(plan.time_s)
+    joints = np.hstack([plan.q_rad, feet.toe_rad])
+    joints_d = np.gradient(joints, dt, axis=0)
+    joints_dd = np.gradient(joints_d, dt, axis=0)
+    trunk = plan.trunk_position_in_world_m
+    trunk_d = np.gradient(trunk, dt, axis=0)
+    trunk_dd = np.gradient(trunk_d, dt, axis=0)
+    configurations = model.configuration(joints, trunk)
+    com = model.com_in_world_m(configurations)
+    com_d = np.gradient(com, dt, axis=0)
+    com_dd = np.gradient(com_d, dt, axis=0)
+    total = model.body_mass_kg * (com_dd + np.array([0.0, 0.0, gravity_m_s2]))
+    total[:, 2] = np.clip(total[:, 2], 0.0, None)
+    cops = feet.cop_in_world_m.copy()
+    cops[:, :, :2] += (plan.zmp_plan_in_world_m - plan.zmp_reference_in_world_m)[:, None, :]
+    share = feet.load_share
+    forces = share[:, :, None] * total[:, None, :]
+    contacts = tuple(ContactForce(f"{side}_foot", cops[:, k], forces[:, k]) for k, side in enumerate(SIDES))
+    generalized = model.inverse_dynamics(configurations, model.velocity(joints_d, trunk_d),
+                                         model.velocity(joints_dd, trunk_dd), contacts)
+    jac = model.spatial_jacobians(configurations, tuple(f"{s}_foot" for s in SIDES), cops)
+    wrench_t = np.zeros((n, 12, 6))
+    for k in range(len(SIDES)):
+        leg = slice(6 * k, 6 * k + 6)
+        split = np.zeros((n, 6, 6))
+        split[:, :3, :3] = np.eye(3)
+        split[:, 3:, 3:] = np.eye(3)
+        split[:, 3:, :3] = -_skew(cops[:, k] - com)
+        wrench_t[:, leg, :] = -share[:, k, None, None] * np.einsum("nji,njk->nik", jac[:, k, :, leg], split)
+    zmp = np.einsum("nk,nki->ni", share, cops[:, :, :2])
+    return WalkFeedForward(tau_nm=model.joint_torques(generalized), com_in_world_m=com, com_velocity_in_world_m_s=com_d,
+                           foot_force_in_world_n=forces, cop_in_world_m=cops, zmp_in_world_m=zmp,
+                           base_residual=model.base_forces(generalized), wrench_jacobian_t=wrench_t)
+
+
+__all__ = ["FeedForward", "WalkFeedForward", "feedforward", "planned_com", "standing_feedforward",
+           "walk_feedforward"]

@@ -232,14 +232,20 @@ def link_masses_and_coms(spec: BodySpec, side: str) -> tuple[np.ndarray, np.ndar
 
 def whole_body_com_in_world(spec: BodySpec, q_rad, position_trunk_in_world_m, rotation_trunk_in_world,
                             toe_rad=0.0) -> np.ndarray:
-    """Whole-body CoM (..., 3) m from the 12 angles (..., 12) in ACTUATED_JOINTS order (rad)."""
+    """Whole-body CoM (..., 3) m from the 12 angles (..., 12) in ACTUATED_JOINTS order (rad).
+
+    ``toe_rad``: one toe angle for both feet (...), or (..., 2) per foot [left, right], rad.
+    """
     q = np.asarray(q_rad, float)
     p_t = np.broadcast_to(np.asarray(position_trunk_in_world_m, float), q.shape[:-1] + (3,))
     r_t = np.broadcast_to(np.asarray(rotation_trunk_in_world, float), q.shape[:-1] + (3, 3))
     total = spec.trunk_mass_kg * (p_t + _mv(r_t, np.array([0.0, 0.0, spec.trunk_com_height_m])))
     mass = spec.trunk_mass_kg
+    toe = np.asarray(toe_rad, float)
+    per_foot = toe.ndim == q.ndim and toe.shape[-1:] == (2,)
     for k, side in enumerate(SIDES):
-        positions, rotations = leg_link_frames(spec, side, q[..., 6 * k:6 * k + 6], p_t, r_t, toe_rad)
+        positions, rotations = leg_link_frames(spec, side, q[..., 6 * k:6 * k + 6], p_t, r_t,
+                                               toe[..., k] if per_foot else toe)
         masses, coms = link_masses_and_coms(spec, side)
         world = positions + np.einsum("...lij,lj->...li", rotations, coms)
         total = total + np.einsum("l,...li->...i", masses, world)

@@ -22,6 +22,15 @@ foot swings) and ``double`` (``double_support_s``), the closing step lands besid
 support foot, a ``stop`` shift back between the feet (one ``step_period_s``) and a final
 ``hold`` (the preview horizon plus ``end_hold_s``). Footholds are equally spaced by
 ``step_length_m`` (the first and the closing step are half strides). Units: m, s.
+
+Heel-to-toe reference (``zmp_heel_m`` and ``zmp_toe_m`` given, foot-frame x of the support
+point ahead of the foothold): in single support the reference rolls from the heel point to
+the toe point (a quintic smoothstep over the first ``zmp_roll_fraction`` of the single
+support, then held at the toe), and in double support it passes from the trailing foot's
+toe point to the leading foot's heel point with the load share's time course
+(:func:`double_support_share`: half linear, half half-cosine, as force plates show). Without
+them the reference sits on the foothold in single support and ramps linearly between the
+footholds in double support.
 """
 
 from __future__ import annotations
@@ -106,20 +115,44 @@ def preview_track(zmp_reference_m, dt_s: float, com_height_m: float, horizon_s: 
     return states, zmp
 
 
+def double_support_share(u) -> np.ndarray:
+    """Load share (0 → 1) of the leading foot at the fraction ``u`` (0–1) of a double support.
+
+    Half a linear ramp, half a half-cosine (:func:`gaitlab.motion.stance.load_share`'s shape).
+    """
+    u = np.clip(np.asarray(u, float), 0.0, 1.0)
+    return 0.5 * u + 0.25 * (1.0 - np.cos(np.pi * u))
+
+
+def _smoothstep5(u) -> np.ndarray:
+    u = np.clip(np.asarray(u, float), 0.0, 1.0)
+    return u * u * u * (10 - 15 * u + 6 * u * u)
+
+
 def plan_preview_walk(step_length_m: float, step_width_m: float, step_period_s: float, steps: int,
                       com_height_m: float, standing_com_height_m: float, *, dt_s: float = 0.001,
                       double_support_s: float = 0.05, horizon_s: float = 1.6, stand_s: float = 0.2,
                       lower_s: float = 1.0, start_hold_s: float = 0.5, end_hold_s: float = 0.5,
-                      gravity_m_s2: float = GRAVITY_M_S2) -> CoMPlan:
+                      zmp_heel_m: float | None = None, zmp_toe_m: float | None = None,
+                      zmp_roll_fraction: float = 0.7, gravity_m_s2: float = GRAVITY_M_S2) -> CoMPlan:
     """Preview-control walking pattern with double support, on the same kind of step plan as the LIPM.
 
     Parameters are those of :func:`gaitlab.motion.lipm.plan_lipm_walk`, plus
     ``double_support_s`` (s, part of every step period), ``horizon_s`` (preview, s) and the
     holds (s). The first support foot is the right one; feet start side by side at x = 0.
+    ``zmp_heel_m``, ``zmp_toe_m`` (m, forward of the foothold) and ``zmp_roll_fraction`` give
+    the heel-to-toe reference of the module docstring.
     """
     check_common(step_length_m, step_width_m, step_period_s, steps, com_height_m, dt_s)
     if not 0 < double_support_s < step_period_s:
         raise InputError(f"preview walk: double_support_s must be in (0, step_period_s), got {double_support_s!r}")
+    rolling = zmp_heel_m is not None or zmp_toe_m is not None
+    if rolling and not (isinstance(zmp_heel_m, (int, float)) and isinstance(zmp_toe_m, (int, float))
+                        and -0.2 < zmp_heel_m < zmp_toe_m < 0.3):
+        raise InputError(f"preview walk: give both zmp_heel_m < zmp_toe_m within (-0.2, 0.3) m, "
+                         f"got {zmp_heel_m!r}, {zmp_toe_m!r}")
+    if not 0 < zmp_roll_fraction <= 1:
+        raise InputError(f"preview walk: zmp_roll_fraction must be in (0, 1], got {zmp_roll_fraction!r}")
     g, z_c, s, w, period = gravity_m_s2, com_height_m, step_length_m, step_width_m, step_period_s
     n = steps - 1
     sides = np.array([RIGHT if k % 2 == 0 else LEFT for k in range(n + 1)])
@@ -128,8 +161,11 @@ def plan_preview_walk(step_length_m: float, step_width_m: float, step_period_s: 
     closing = np.array([footholds[-1, 0], ys[-2], 0.0])
     initial_feet = np.array([[0.0, w / 2, 0.0], [0.0, -w / 2, 0.0]])
 
+    heel = np.array([zmp_heel_m if rolling else 0.0, 0.0])
+    toe = np.array([zmp_toe_m if rolling else 0.0, 0.0])
+    middle = (heel + toe) / 2  # standing: over the middle of the feet
     timeline = _Timeline(dt_s)
-    lower_segment(timeline, (0.0, 0.0), standing_com_height_m, z_c, lower_s, stand_s)
+    lower_segment(timeline, middle, standing_com_height_m, z_c, lower_s, stand_s)
     t_start = timeline.now_s
     n_single = samples(period - double_support_s, dt_s, "step_period_s - double_support_s")
     n_double = samples(double_support_s, dt_s, "double_support_s")
@@ -143,28 +179,33 @@ def plan_preview_walk(step_length_m: float, step_width_m: float, step_period_s: 
         support.append(np.full(m, DOUBLE))
         phase.append(np.full(m, "hold", dtype=object))
 
-    def ramp(a_xy, b_xy, m, label="double"):
+    def ramp(a_xy, b_xy, m, label="double", shaped=False):
         u = (np.arange(m) / m)[:, None]
+        if shaped:
+            u = double_support_share(u)
         refs.append((1 - u) * a_xy + u * b_xy)
         support.append(np.full(m, DOUBLE))
         phase.append(np.full(m, label, dtype=object))
 
-    middle = np.zeros(2)
     hold(middle, samples(start_hold_s, dt_s, "start_hold_s"))
-    ramp(middle, footholds[0, :2], n_shift, "shift")
+    ramp(middle, footholds[0, :2] + heel, n_shift, "shift")
     previous = initial_feet[LEFT]
     for k in range(n + 1):
         t0 = t_start + sum(len(r) for r in refs) * dt_s
-        refs.append(np.broadcast_to(footholds[k, :2], (n_single, 2)))
+        if rolling:  # heel → toe under the support foot, then held on the toe
+            u = _smoothstep5(np.arange(n_single) / (zmp_roll_fraction * n_single))[:, None]
+            refs.append(footholds[k, :2] + heel + u * (toe - heel))
+        else:
+            refs.append(np.broadcast_to(footholds[k, :2], (n_single, 2)))
         support.append(np.full(n_single, sides[k]))
         phase.append(np.full(n_single, "single_right" if sides[k] == RIGHT else "single_left", dtype=object))
         target = footholds[k + 1] if k < n else closing
         swings.append(SwingPhase(int(1 - sides[k]), t0, t0 + n_single * dt_s, previous.copy(), target.copy()))
         previous = footholds[k]
         if k < n:
-            ramp(footholds[k, :2], footholds[k + 1, :2], n_double)
-    final = np.array([footholds[-1, 0], 0.0])
-    ramp(footholds[-1, :2], final, n_shift, "stop")
+            ramp(footholds[k, :2] + toe, footholds[k + 1, :2] + heel, n_double, shaped=rolling)
+    final = np.array([footholds[-1, 0], 0.0]) + (heel + toe) / 2
+    ramp(footholds[-1, :2] + toe, final, n_shift, "stop")
     hold(final, n_horizon + samples(end_hold_s, dt_s, "end_hold_s") + 1)
 
     ref = np.concatenate(refs)
@@ -178,6 +219,7 @@ def plan_preview_walk(step_length_m: float, step_width_m: float, step_period_s: 
     params = dict(pattern="preview", step_length_m=s, step_width_m=w, step_period_s=period, steps=steps,
                   com_height_m=z_c, standing_com_height_m=standing_com_height_m, dt_s=dt_s,
                   double_support_s=double_support_s, horizon_s=horizon_s, stand_s=stand_s, lower_s=lower_s,
-                  start_hold_s=start_hold_s, end_hold_s=end_hold_s, gravity_m_s2=g)
+                  start_hold_s=start_hold_s, end_hold_s=end_hold_s, zmp_heel_m=zmp_heel_m, zmp_toe_m=zmp_toe_m,
+                  zmp_roll_fraction=zmp_roll_fraction, gravity_m_s2=g)
     return CoMPlan(time, pos, vel, acc, zmp, zmp_ref, sup_all, ph_all, initial_feet,
                    np.vstack([footholds, closing]), np.append(sides, 1 - sides[-1]), tuple(swings), z_c, params)

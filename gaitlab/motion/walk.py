@@ -20,6 +20,17 @@ lags the plan by ~5 cm. With the feet flat and the trunk upright, ankle dorsifle
 flexion − hip flexion; the swing leg needs about 40–45° of it (body.py allows 50°).
 Foot positions are SOLE points (``ankle_height_m`` below the ankle centre; on z = 0
 in stance). Units: m, s, rad.
+
+Feet (``feet``): ``"rolling"`` (default) plans them with :mod:`gaitlab.motion.rollover`:
+the loaded ankle path over the heel, flat and toe rockers with the contact's sink, C2
+swings that meet the ground at the stance path's own speed, and the load share and
+centres of pressure the feed-forward puts the plan's force at. The preview pattern then
+rolls heel to toe (heel strike with the toes ``heel_strike_rad`` up, foot flat, heel-off,
+push-off over the passive toe to ``toe_off_rad``, double support ``double_support_s`` =
+:data:`ROLLING_DOUBLE_SUPPORT_S`; its ZMP reference rolls from the heel point to the toe
+point of each foot, :func:`gaitlab.motion.preview.plan_preview_walk`); the LIPM keeps its
+flat feet and instant support switches. ``"flat"`` is the thesis's flat swing of
+:mod:`gaitlab.motion.swing` (vertical-only lift-off and touch-down) with rigid stance feet.
 """
 
 from __future__ import annotations
@@ -33,6 +44,7 @@ from gaitlab.model.body import ACTUATED_JOINTS, SIDES, BodySpec
 from gaitlab.motion.ik import ankle_from_sole, foot_pose, leg_ik, sole_from_ankle, whole_body_com_in_world
 from gaitlab.motion.lipm import CoMPlan, plan_lipm_walk
 from gaitlab.motion.preview import plan_preview_walk
+from gaitlab.motion.rollover import DEFAULT_HEEL_STRIKE_RAD, DEFAULT_TOE_OFF_RAD, FeetPlan, plan_feet
 from gaitlab.motion.swing import DEFAULT_VERTICAL_FRACTION, swing_trajectory
 from gaitlab.motion.trial import JointTrial
 
@@ -48,6 +60,13 @@ DEFAULT_SWING_APEX_M = 0.05
 #: foot's frame, m: about the centroid of body.py's foot-link spheres (heel −0.04, mid 0.03,
 #: met1/met5 ≈ 0.10), so the planned ZMP sits over the middle of the foot, not its rear third.
 DEFAULT_SUPPORT_POINT_FORWARD_M = 0.045
+FEET = ("rolling", "flat")
+#: Double support of the rolling preview walk per step, s (16 % of a 0.5 s step's stride in double support).
+ROLLING_DOUBLE_SUPPORT_S = 0.08
+#: The rolling preview walk's ZMP reference: heel and toe points ahead of the foothold (sole point under
+#: the ankle), m: the heel sphere (x = −0.04) and between the metatarsal heads and the toe joint.
+ROLLING_ZMP_HEEL_M = -0.04
+ROLLING_ZMP_TOE_M = 0.11
 
 
 @dataclass(frozen=True)
@@ -96,6 +115,8 @@ class WalkPlan:
     pattern: str
     swings: tuple = ()
     parameters: dict = field(default_factory=dict)
+    #: the rolling feet (:class:`gaitlab.motion.rollover.FeetPlan`: pitch, ankles, load share, CoPs); None when flat
+    feet: FeetPlan | None = None
 
     joint_names = ACTUATED_JOINTS
 
@@ -147,7 +168,10 @@ def com_above_pelvis_m(spec: BodySpec, hip_height_m: float) -> np.ndarray:
 
 
 def _solve_legs(spec: BodySpec, trunk, rotation, ankles, rotation_feet, check_limits: bool) -> np.ndarray:
-    return np.concatenate([leg_ik(spec, side, trunk, rotation, ankles[:, k], rotation_feet, check_limits)
+    rotation_feet = np.asarray(rotation_feet, float)
+    per_foot = rotation_feet.ndim == 4  # (N, 2, 3, 3): one rotation per foot
+    return np.concatenate([leg_ik(spec, side, trunk, rotation, ankles[:, k],
+                                  rotation_feet[:, k] if per_foot else rotation_feet, check_limits)
                            for k, side in enumerate(SIDES)], axis=-1)
 
 
@@ -156,7 +180,9 @@ def plan_walk(spec: BodySpec, *, pattern: str = "lipm", steps: int = 10,
               step_period_s: float = DEFAULT_STEP_PERIOD_S, com_height_m: float | None = None,
               swing_apex_m: float = DEFAULT_SWING_APEX_M, dt_s: float = 0.001, com_iterations: int = 5,
               vertical_fraction: float = DEFAULT_VERTICAL_FRACTION, check_limits: bool = True,
-              support_point_forward_m: float = DEFAULT_SUPPORT_POINT_FORWARD_M,
+              support_point_forward_m: float | None = None, feet: str = "rolling",
+              heel_strike_rad: float | None = None, toe_off_rad: float | None = None,
+              contact_stiffness_n_m: float = 2.0e5, toe_stiffness_nm_rad: float = 0.6 * 180.0 / np.pi,
               **planner_options) -> WalkPlan:
     """Plan a straight walk and solve it into joint targets.
 
@@ -177,6 +203,13 @@ def plan_walk(spec: BodySpec, *, pattern: str = "lipm", steps: int = 10,
     vertical_fraction : vertical-only share of the swing at each end.
     check_limits : raise InputError when a joint target leaves its URDF limit (PyBullet
         enforces those limits, so such a plan cannot be tracked).
+    support_point_forward_m : the planners' support point ahead of the foothold, m (default
+        DEFAULT_SUPPORT_POINT_FORWARD_M; 0 for the rolling preview walk, whose reference rolls).
+    feet : "rolling" or "flat" (module docstring).
+    heel_strike_rad, toe_off_rad : rolling feet's pitch at touch-down and toe-off, rad
+        (default: preview 10° and 20°, LIPM 0: flat).
+    contact_stiffness_n_m, toe_stiffness_nm_rad : the simulator's sphere and toe springs (the
+        rolling feet's sink and toe bend).
     planner_options : passed to the planner (e.g. ``double_support_s``, ``shift_s``).
 
     Raises
@@ -196,36 +229,64 @@ def plan_walk(spec: BodySpec, *, pattern: str = "lipm", steps: int = 10,
     if not (isinstance(com_height_m, (int, float)) and 0.5 * spec.leg_length_m < com_height_m < standing_com):
         raise InputError(f"walk plan: com_height_m must be between {0.5 * spec.leg_length_m:.3f} m and the "
                          f"standing CoM height {standing_com:.3f} m, got {com_height_m!r}")
+    if feet not in FEET:
+        raise InputError(f"walk plan: feet must be one of {', '.join(FEET)}, got {feet!r}")
     first_guess = com_above_pelvis_m(spec, DEFAULT_HIP_HEIGHT_M)  # trunk offset before the iterations
     width = spec.hip_width_m if step_width_m is None else step_width_m
     planner = plan_lipm_walk if pattern == "lipm" else plan_preview_walk
+    rolling_preview = feet == "rolling" and pattern == "preview"
+    if rolling_preview:
+        planner_options = {"double_support_s": ROLLING_DOUBLE_SUPPORT_S, "zmp_heel_m": ROLLING_ZMP_HEEL_M,
+                           "zmp_toe_m": ROLLING_ZMP_TOE_M, **planner_options}
+    if support_point_forward_m is None:
+        support_point_forward_m = 0.0 if rolling_preview else DEFAULT_SUPPORT_POINT_FORWARD_M
     plan = planner(step_length_m, width, step_period_s, steps, com_height_m, standing_com, dt_s=dt_s,
                    **planner_options)
     plan = _shift_support_point(plan, support_point_forward_m)
 
-    feet, feet_velocity = _feet(plan, swing_apex_m, vertical_fraction)
-    ankles = ankle_from_sole(spec, feet, eye)
+    feet_plan = None
+    if feet == "rolling":
+        heel = (DEFAULT_HEEL_STRIKE_RAD if pattern == "preview" else 0.0) if heel_strike_rad is None else heel_strike_rad
+        toe = (DEFAULT_TOE_OFF_RAD if pattern == "preview" else 0.0) if toe_off_rad is None else toe_off_rad
+        feet_plan = plan_feet(spec, plan, spec.total_mass_kg(), heel_strike_rad=heel, toe_off_rad=toe,
+                              apex_m=swing_apex_m, cop_heel_m=planner_options.get("zmp_heel_m", -0.04),
+                              cop_toe_m=planner_options.get("zmp_toe_m", 0.11),
+                              contact_stiffness_n_m=contact_stiffness_n_m, toe_stiffness_nm_rad=toe_stiffness_nm_rad,
+                              gravity_m_s2=plan.parameters.get("gravity_m_s2", 9.81))
+        ankles, rotations = feet_plan.ankle_in_world_m, feet_plan.rotation_in_world
+        sole = sole_from_ankle(spec, ankles, rotations)
+        sole_velocity = np.gradient(sole, plan.time_s, axis=0)
+        toe_q = feet_plan.toe_rad
+    else:
+        sole, sole_velocity = _feet(plan, swing_apex_m, vertical_fraction)
+        ankles = ankle_from_sole(spec, sole, eye)
+        rotations = np.broadcast_to(eye, ankles.shape[:-1] + (3, 3))
+        toe_q = np.zeros(ankles.shape[:2])
+    feet_velocity = sole_velocity
+    toe_w = toe_q  # (N, 2) per foot
     trunk = plan.com_in_world_m - first_guess
     for _ in range(com_iterations):
-        q = _solve_legs(spec, trunk, eye, ankles, eye, check_limits=False)
-        trunk = trunk + plan.com_in_world_m - whole_body_com_in_world(spec, q, trunk, eye)
-    q = _solve_legs(spec, trunk, eye, ankles, eye, check_limits=check_limits)
-    com = whole_body_com_in_world(spec, q, trunk, eye)
+        q = _solve_legs(spec, trunk, eye, ankles, rotations, check_limits=False)
+        trunk = trunk + plan.com_in_world_m - whole_body_com_in_world(spec, q, trunk, eye, toe_w)
+    q = _solve_legs(spec, trunk, eye, ankles, rotations, check_limits=check_limits)
+    com = whole_body_com_in_world(spec, q, trunk, eye, toe_w)
     qd = np.gradient(q, plan.time_s, axis=0, edge_order=2)
 
-    params = dict(plan.parameters, pattern=pattern, body=spec.name, swing_apex_m=swing_apex_m,
+    params = dict(plan.parameters, pattern=pattern, body=spec.name, swing_apex_m=swing_apex_m, feet=feet,
+                  heel_strike_deg=float(np.degrees(heel)) if feet == "rolling" else 0.0,
+                  toe_off_deg=float(np.degrees(toe)) if feet == "rolling" else 0.0,
                   vertical_fraction=vertical_fraction, com_iterations=com_iterations,
                   check_limits=check_limits, ankle_height_m=spec.ankle_height_m,
                   walking_hip_height_m=float(trunk[plan.support >= 0, 2].mean()))
     return WalkPlan(
         time_s=plan.time_s, q_rad=q, qd_rad_s=qd, com_plan_in_world_m=plan.com_in_world_m, com_in_world_m=com,
         zmp_plan_in_world_m=plan.zmp_in_world_m, zmp_reference_in_world_m=plan.zmp_reference_in_world_m,
-        foot_position_in_world_m=feet, foot_velocity_in_world_m_s=feet_velocity, trunk_position_in_world_m=trunk,
+        foot_position_in_world_m=sole, foot_velocity_in_world_m_s=feet_velocity, trunk_position_in_world_m=trunk,
         support=plan.support, phase=plan.phase, footholds_in_world_m=plan.footholds_in_world_m,
         foothold_sides=plan.foothold_sides, initial_trunk_position_in_world_m=trunk[0].copy(),
         initial_trunk_quaternion_xyzw=np.array([0.0, 0.0, 0.0, 1.0]),
         com_residual_m=float(np.max(np.linalg.norm(com - plan.com_in_world_m, axis=-1))),
-        pattern=pattern, swings=plan.swings, parameters=params)
+        pattern=pattern, swings=plan.swings, parameters=params, feet=feet_plan)
 
 
 def ik_fk_max_error_m(spec: BodySpec, plan: WalkPlan) -> float:
@@ -234,6 +295,8 @@ def ik_fk_max_error_m(spec: BodySpec, plan: WalkPlan) -> float:
     worst = 0.0
     for k, side in enumerate(SIDES):
         ankle, rotation = foot_pose(spec, side, plan.q_rad[:, 6 * k:6 * k + 6], plan.trunk_position_in_world_m, eye)
+        if plan.feet is not None:
+            worst = max(worst, float(np.max(np.linalg.norm(ankle - plan.feet.ankle_in_world_m[:, k], axis=-1))))
         sole = sole_from_ankle(spec, ankle, rotation)
         worst = max(worst, float(np.max(np.linalg.norm(sole - plan.foot_position_in_world_m[:, k], axis=-1))))
     return worst

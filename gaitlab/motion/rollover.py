@@ -1,0 +1,234 @@
+"""Feet of a planned walk that roll heel to toe: pitch, loaded ankle path, load share, centres of pressure.
+
+For a :class:`gaitlab.motion.lipm.CoMPlan` (CoM, ZMP reference, footholds, swings),
+:func:`plan_feet` gives each foot, per sample:
+
+- **pitch** (< 0 toes up, > 0 heel up): a C2 piecewise quintic through rest points —
+  ``-heel_strike_rad`` at every touch-down, flat ``roll_s`` later (the heel rocker), flat
+  until ``heel_off_s`` before the other foot's touch-down, ``toe_off_rad`` at toe-off (the
+  toe rocker; only after a walking double support, the push-off), and in swing from the
+  toe-off pitch to the next heel strike. With both angles 0 the feet stay flat (the LIPM).
+- **load share**: 1 on the single support foot; in double support the ZMP reference
+  split between the feet by where it lies on the segment joining their centres of
+  pressure ("split by the ZMP"): in a walking double support (``phase == "double"``) the
+  trailing foot's toe point and the leading foot's heel point (``cop_toe_m`` and
+  ``cop_heel_m`` ahead of the foothold), else (standing, shifting, stopping, flat feet)
+  each foot's point level with the reference.
+- **ankle path in stance**: where the loaded, rolling foot puts it
+  (:func:`gaitlab.motion.foot_contact.stance_foot_offset`: the rockers, the spheres' sink
+  under ``share · m (g + c̈_z)``, the passive toe), so the plan meets the ground it will
+  stand on to a millimetre.
+- **ankle path in swing**: C2 with the stance path at both ends (position, velocity and
+  acceleration of the last stance sample at lift-off and of the first at touch-down):
+  horizontally one quintic, vertically two through the apex (the ankle ``apex_m`` above
+  its flat standing height, at least 1 cm above the higher end, at mid-swing). The foot then meets the ground at the
+  speed the stance path starts with: the heel sinking into its sphere as the load comes
+  on (a few cm/s), no impact.
+
+Units: m, s, rad, N. Side index 0 = left, 1 = right; feet point along +x.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.interpolate import BPoly
+from scipy.ndimage import gaussian_filter1d
+
+from gaitlab.errors import InputError
+from gaitlab.model.body import BodySpec
+from gaitlab.motion.foot_contact import stance_foot_offset
+from gaitlab.motion.lipm import DOUBLE, CoMPlan
+
+#: Default heel-strike pitch (toes up), rad.
+DEFAULT_HEEL_STRIKE_RAD = np.radians(10.0)
+#: Default toe-off pitch (heel up), rad.
+DEFAULT_TOE_OFF_RAD = np.radians(20.0)
+#: Heel strike to foot flat, s.
+DEFAULT_ROLL_S = 0.11
+#: Heel-off this long before the other foot's touch-down, s.
+DEFAULT_HEEL_OFF_S = 0.1
+#: Fraction of a swing after toe-off at which the foot is nearly flat again (the toes lifted off the
+#: ground), and its pitch then, rad (toes slightly down: the flexed swing knee keeps the ankle's
+#: dorsiflexion within its 50° limit).
+SWING_FLAT_FRACTION = 0.3
+SWING_PITCH_RAD = np.radians(5.0)
+#: Standard deviation of the Gaussian that smooths the loaded stance foot's ankle offset in time, s.
+SMOOTH_S = 0.015
+
+
+@dataclass(frozen=True)
+class FeetPlan:
+    """Both feet along a walk plan (N samples, side index 0 left / 1 right).
+
+    Attributes
+    ----------
+    pitch_rad : (N, 2) foot pitch, rad (< 0 toes up).
+    ankle_in_world_m : (N, 2, 3) ankle centres, m.
+    rotation_in_world : (N, 2, 3, 3) foot orientations (pitch about the world y axis).
+    stance : (N, 2) bool, the foot is on the ground (from touch-down to lift-off).
+    load_share : (N, 2) share of the body's vertical load on each foot.
+    cop_in_world_m : (N, 2, 3) where each foot's share of the plan's force acts, m (its
+        reference point; the single support foot's is the ZMP reference).
+    normal_force_n : (N, 2) planned vertical force on each foot, N.
+    toe_rad : (N, 2) the passive toe's planned angle, rad.
+    """
+
+    pitch_rad: np.ndarray
+    ankle_in_world_m: np.ndarray
+    rotation_in_world: np.ndarray
+    stance: np.ndarray
+    load_share: np.ndarray
+    cop_in_world_m: np.ndarray
+    normal_force_n: np.ndarray
+    toe_rad: np.ndarray
+
+
+def _ry(angle_rad: np.ndarray) -> np.ndarray:
+    c, s = np.cos(angle_rad), np.sin(angle_rad)
+    out = np.zeros(np.shape(angle_rad) + (3, 3))
+    out[..., 0, 0], out[..., 0, 2], out[..., 1, 1], out[..., 2, 0], out[..., 2, 2] = c, s, 1.0, -s, c
+    return out
+
+
+def pitch_profile(time_s: np.ndarray, knots: list[tuple]) -> np.ndarray:
+    """(N,) a C2 pitch (rad) through ``knots`` (time s, pitch rad[, rate rad/s]), zero acceleration at
+    each knot (at rest unless a rate is given); held outside."""
+    t_k = np.array([k[0] for k in knots], float)
+    if np.any(np.diff(t_k) <= 0):
+        raise InputError("rolling feet: pitch knots overlap; shorten roll_s or heel_off_s for this step timing")
+    if len(knots) == 1:
+        return np.full(len(time_s), knots[0][1])
+    poly = BPoly.from_derivatives(t_k, [[k[1], k[2] if len(k) > 2 else 0.0, 0.0] for k in knots])
+    return poly(np.clip(time_s, t_k[0], t_k[-1]))
+
+
+def _end_state(x: np.ndarray, i: int, direction: int, dt_s: float) -> np.ndarray:
+    """(3, D) position, velocity, acceleration of sampled path ``x`` at row i from its own side."""
+    d = direction
+    x0, x1, x2, x3 = x[i], x[i - d], x[i - 2 * d], x[i - 3 * d]
+    v = d * (3 * x0 - 4 * x1 + x2) / (2 * dt_s)
+    a = (2 * x0 - 5 * x1 + 4 * x2 - x3) / dt_s**2
+    return np.vstack([x0, v, a])
+
+
+def plan_feet(spec: BodySpec, plan: CoMPlan, body_mass_kg: float, *, heel_strike_rad: float = 0.0,
+              toe_off_rad: float = 0.0, roll_s: float = DEFAULT_ROLL_S, heel_off_s: float = DEFAULT_HEEL_OFF_S,
+              apex_m: float = 0.05, cop_heel_m: float = -0.04, cop_toe_m: float = 0.11,
+              contact_stiffness_n_m: float = 2.0e5, toe_stiffness_nm_rad: float = 0.6 * 180 / np.pi,
+              gravity_m_s2: float = 9.81) -> FeetPlan:
+    """Both feet along ``plan`` (module docstring).
+
+    Parameters
+    ----------
+    spec : body (foot geometry, ankle height), m.
+    plan : the CoM plan (its swings, footholds as sole points on z = 0, support, phases).
+    body_mass_kg : total mass, kg (the load the feet share).
+    heel_strike_rad, toe_off_rad : pitch at touch-down (toes up) and toe-off (heel up), rad ≥ 0.
+    roll_s : heel strike to foot flat, s. heel_off_s : heel-off before the other foot's touch-down, s.
+    apex_m : flat sole clearance at mid-swing (the ankle ``apex_m`` above its standing height), m.
+    cop_heel_m, cop_toe_m : the heel and toe reference points ahead of the foothold, m.
+    contact_stiffness_n_m, toe_stiffness_nm_rad : the simulator's sphere and toe springs.
+    """
+    for name, value in (("heel_strike_rad", heel_strike_rad), ("toe_off_rad", toe_off_rad)):
+        if not (np.isfinite(value) and 0.0 <= value < np.radians(45.0)):
+            raise InputError(f"rolling feet: {name} must be within [0, 45) deg, got {value!r}")
+    for name, value in (("roll_s", roll_s), ("heel_off_s", heel_off_s), ("apex_m", apex_m)):
+        if not (np.isfinite(value) and value > 0):
+            raise InputError(f"rolling feet: {name} must be > 0, got {value!r}")
+    t = plan.time_s
+    n = len(t)
+    dt = float(t[1] - t[0])
+    phase = np.asarray(plan.phase).astype(str)
+    walking_double = phase == "double"
+
+    # stance masks and footholds per sample
+    stance = np.ones((n, 2), bool)
+    foothold = np.broadcast_to(plan.initial_feet_in_world_m, (n, 2, 3)).copy()
+    swing_rows = []
+    for swing in plan.swings:
+        a = int(round(swing.start_s / dt))
+        b = int(round(swing.end_s / dt))
+        stance[a + 1:b, swing.side] = False
+        foothold[b:, swing.side] = swing.touch_down_in_world_m
+        swing_rows.append((swing.side, a, b))
+
+    # pitch: rest knots per foot
+    pitch = np.zeros((n, 2))
+    for side in (0, 1):
+        knots = [(0.0, 0.0)]
+        for s, a, b in swing_rows:
+            if s != side:
+                continue
+            pushes = toe_off_rad > 0 and a > 0 and walking_double[a - 1]
+            if pushes:
+                ds_start = a - 1
+                while ds_start > 0 and walking_double[ds_start - 1]:
+                    ds_start -= 1
+                heel_off = t[ds_start] - heel_off_s
+                # flat again SWING_FLAT_FRACTION into the swing: the toes come up off the ground
+                knots += [(heel_off, 0.0), (t[a], toe_off_rad), (t[a] + SWING_FLAT_FRACTION * (t[b] - t[a]), SWING_PITCH_RAD)]
+            elif t[a] > knots[-1][0]:
+                knots += [(t[a], 0.0)]  # lifts off flat
+            knots += [(t[b], -heel_strike_rad)]
+            if heel_strike_rad > 0:
+                knots += [(t[b] + roll_s, 0.0)]
+        pitch[:, side] = pitch_profile(t, knots)
+
+    # load share and each foot's reference point
+    ref = plan.zmp_reference_in_world_m
+    share = np.zeros((n, 2))
+    single = plan.support >= 0
+    share[single, plan.support[single]] = 1.0
+    cop = np.zeros((n, 2, 3))
+    for side in (0, 1):
+        cop[:, side, :2] = foothold[:, side, :2]
+        cop[:, side, 0] = np.clip(ref[:, 0], foothold[:, side, 0] + cop_heel_m, foothold[:, side, 0] + cop_toe_m)
+    heel_up = pitch > 0
+    for side in (0, 1):
+        walking = walking_double & stance[:, side]
+        cop[walking, side, 0] = foothold[walking, side, 0] + np.where(heel_up[walking, side], cop_toe_m, cop_heel_m)
+    for side in (0, 1):
+        cop[single & (plan.support == side), side, :2] = ref[single & (plan.support == side)]
+    double = plan.support == DOUBLE
+    a_xy, b_xy = cop[double, 0, :2], cop[double, 1, :2]
+    seg = b_xy - a_xy
+    u = np.clip(np.einsum("ij,ij->i", ref[double] - a_xy, seg) / np.maximum(np.einsum("ij,ij->i", seg, seg), 1e-12),
+                0.0, 1.0)
+    share[double, 0], share[double, 1] = 1.0 - u, u
+    share[~stance] = 0.0
+    share /= np.maximum(share.sum(axis=1, keepdims=True), 1e-12)
+
+    total_z = body_mass_kg * np.clip(plan.com_acceleration_in_world_m_s2[:, 2] + gravity_m_s2, 0.0, None)
+    normal = share * total_z[:, None]
+
+    # ankle paths: stance from the loaded rocker, swing C2 between its ends
+    ankle = np.zeros((n, 2, 3))
+    toe = np.zeros((n, 2))
+    for side in (0, 1):
+        foot = stance_foot_offset(spec, pitch[:, side], normal[:, side], contact_stiffness_n_m=contact_stiffness_n_m,
+                                  toe_stiffness_nm_rad=toe_stiffness_nm_rad)
+        # the rockers' regime changes (toe straightening as the load leaves it) take a few ms in the
+        # formula: smoothed over SMOOTH_S so the plan stays C2 with bounded accelerations
+        offset = gaussian_filter1d(foot.ankle_offset_m, SMOOTH_S / dt, axis=0, mode="nearest")
+        ankle[:, side] = foothold[:, side] + np.array([0.0, 0.0, spec.ankle_height_m]) + offset
+        toe[:, side] = np.where(stance[:, side], foot.toe_rad, 0.0)
+    for side, a, b in swing_rows:
+        start = _end_state(ankle[:, side], a, +1, dt)
+        end = _end_state(ankle[:, side], b, -1, dt)
+        duration = t[b] - t[a]
+        local = t[a:b + 1] - t[a]
+        horizontal = BPoly.from_derivatives([0.0, duration], [start[:, :2], end[:, :2]])
+        top = max(spec.ankle_height_m + apex_m, max(start[0, 2], end[0, 2]) + 0.01)
+        lift = top - 0.5 * (start[0, 2] + end[0, 2])
+        apex = [top, 0.0, -16.0 * lift / duration**2]
+        vertical = BPoly.from_derivatives([0.0, duration / 2, duration], [start[:, 2], apex, end[:, 2]])
+        ankle[a:b + 1, side, :2] = horizontal(local)
+        ankle[a:b + 1, side, 2] = vertical(local)
+    return FeetPlan(pitch_rad=pitch, ankle_in_world_m=ankle, rotation_in_world=_ry(pitch), stance=stance,
+                    load_share=share, cop_in_world_m=cop, normal_force_n=normal, toe_rad=toe)
+
+
+__all__ = ["DEFAULT_HEEL_OFF_S", "DEFAULT_HEEL_STRIKE_RAD", "DEFAULT_ROLL_S", "DEFAULT_TOE_OFF_RAD", "FeetPlan",
+           "pitch_profile", "plan_feet"]
