@@ -592,7 +592,7 @@ WALK_STEP_LENGTH_M = 0.3
 WALK_STEP_PERIOD_S = 0.5
 #: The walk's stabilizer (:class:`gaitlab.sim.BalanceFeedback`): DCM tracking at this rate, 1/s
 #: (horizontal CoM gains from :func:`gaitlab.sim.dcm_gains`) ...
-BALANCE_DCM_RATE_PER_S = 4.0
+BALANCE_DCM_RATE_PER_S = 2.0
 #: ... the CoM height held by the legs' own impedance plus this, N/m and N·s/m ...
 BALANCE_VERTICAL_STIFFNESS_N_M = 1.0e4
 BALANCE_VERTICAL_DAMPING_N_S_M = 1.0e3
@@ -636,9 +636,10 @@ def experiment_1(*, steps: int = WALK_STEPS, step_length_m: float | None = None,
     spec = preset(preset_name, height_m, mass_kg)
     step_length_m = WALK_STEP_LENGTH_M if step_length_m is None else step_length_m
     step_period_s = WALK_STEP_PERIOD_S if step_period_s is None else step_period_s
-    plan = plan_walk(spec, pattern=pattern, steps=steps, dt_s=params.dt_s, step_length_m=step_length_m,
-                     step_period_s=step_period_s, contact_stiffness_n_m=params.contact_stiffness_n_m,
-                     toe_stiffness_nm_rad=params.toe_stiffness_nm_rad)
+    walk_options = dict(pattern=pattern, steps=steps, dt_s=params.dt_s, step_length_m=step_length_m,
+                        step_period_s=step_period_s, contact_stiffness_n_m=params.contact_stiffness_n_m,
+                        toe_stiffness_nm_rad=params.toe_stiffness_nm_rad)
+    plan = plan_walk(spec, **walk_options)
     urdf = urdf_for(spec, rig=False)
     ff = None
     make = lambda: Simulator(spec, urdf, rig=False, params=params)  # noqa: E731
@@ -648,6 +649,9 @@ def experiment_1(*, steps: int = WALK_STEPS, step_length_m: float | None = None,
         from gaitlab.model.dynamics import BodyModel
         from gaitlab.motion.feedforward import walk_feedforward
         model = BodyModel(urdf, rig=False)
+        ff = walk_feedforward(plan, model, gravity_m_s2=params.gravity_m_s2)
+        # the limbs' angular momentum: the CoM pattern moved so the multibody ZMP follows the planner's
+        plan = plan_walk(spec, zmp_correction_m=ff.multibody_zmp_shift_m, **walk_options)
         ff = walk_feedforward(plan, model, gravity_m_s2=params.gravity_m_s2)
         feedback = walk_balance(plan, ff, model.body_mass_kg, params.gravity_m_s2) if balance else None
         sim_def = Simulation(make, plan.q_rad, plan.qd_rad_s, plan.q_rad[0], settle_s=0.0, tau_ff_nm=ff.tau_nm,
@@ -768,8 +772,9 @@ def touchdown_torque_ratios(plan, torque_nm: np.ndarray, dt_s: float, window_s: 
 def walk_metrics(spec: BodySpec, plan, urdf: Path, log: SimLog, signals, ff=None) -> dict:
     """Experiment 1's own metrics: steps completed, fall, IK against the URDF, tracking of the plan.
 
-    ZMP against the plan: the measured (contact) ZMP against the plan's ZMP (the point-mass
-    ZMP of the CoM plan: where the feed-forward puts the plan's ground force), RMS over the
+    ZMP against the plan: the measured (contact) ZMP against the plan's ZMP (where the
+    feed-forward puts the plan's ground force: its multibody ZMP; without a feed-forward the
+    point-mass ZMP of the CoM plan), RMS over the
     whole run, over the walk (single and double support phases of the plan), and over its
     single and its (walking) double support separately; and against the planner's reference.
     """
@@ -795,7 +800,7 @@ def walk_metrics(spec: BodySpec, plan, urdf: Path, log: SimLog, signals, ff=None
     ik_error = float(np.max(errors))
     com, plan_com = signals.com_in_world_m[:n], plan.com_plan_in_world_m[:n]
     zmp, ref = signals.zmp_contact_in_world_m[:n], plan.zmp_reference_in_world_m[:n]
-    planned = plan.zmp_plan_in_world_m[:n]
+    planned = (ff.zmp_in_world_m if ff is not None else plan.zmp_plan_in_world_m)[:n]
     everywhere = np.ones(n, bool)
     phase = np.asarray(plan.phase[:n]).astype(str)
     single = np.char.startswith(phase, "single_")

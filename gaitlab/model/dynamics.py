@@ -51,6 +51,8 @@ class ContactForce:
     link: str
     point_in_world_m: np.ndarray
     force_in_world_n: np.ndarray
+    #: (N, 3) a couple the ground adds (e.g. the friction's free moment about the vertical), N·m; None: none
+    moment_in_world_nm: np.ndarray | None = None
 
 
 class BodyModel:
@@ -237,7 +239,10 @@ class BodyModel:
                     f_world = c.force_in_world_n[k]
                     r = c.point_in_world_m[k] - placement.translation
                     rt = placement.rotation.T
-                    fext[j] = fext[j] + pin.Force(rt @ f_world, rt @ np.cross(r, f_world))
+                    moment = np.cross(r, f_world)
+                    if c.moment_in_world_nm is not None:
+                        moment = moment + c.moment_in_world_nm[k]
+                    fext[j] = fext[j] + pin.Force(rt @ f_world, rt @ moment)
                 out[k] = pin.rnea(m, d, q, velocities[k], accelerations[k], fext)
             else:
                 out[k] = pin.rnea(m, d, q, velocities[k], accelerations[k])

@@ -184,9 +184,10 @@ class WalkFeedForward:
     com_in_world_m, com_velocity_in_world_m_s : (N, 3) the plan's whole-body CoM (model), m, m/s.
     foot_force_in_world_n : (N, 2, 3) the plan's ground force on each foot [left, right], N.
     cop_in_world_m : (N, 2, 3) where each foot's force acts, m.
-    zmp_in_world_m : (N, 2) where the total acts (the planned ZMP), m.
-    base_residual : (N, 6) the trunk's residual wrench (force N, moment N·m, trunk axes): what the
-        plan's point-mass ground force leaves unexplained (the limbs' angular momentum).
+    zmp_in_world_m : (N, 2) where the total acts: the plan's multibody ZMP, m.
+    multibody_zmp_shift_m : (N, 2) the multibody ZMP minus the plan's point-mass ZMP, m.
+    base_residual : (N, 6) the trunk's residual wrench (force N, moment N·m, trunk axes) that the
+        forces leave unexplained (≈ 0).
     wrench_jacobian_t : (N, 12, 6) joint torques of the stance legs per unit of a wrench (force N,
         moment N·m, world axes, about the CoM) pushed on the body against the ground, each leg
         weighted by its load share, m and 1.
@@ -198,6 +199,7 @@ class WalkFeedForward:
     foot_force_in_world_n: np.ndarray
     cop_in_world_m: np.ndarray
     zmp_in_world_m: np.ndarray
+    multibody_zmp_shift_m: np.ndarray
     base_residual: np.ndarray
     wrench_jacobian_t: np.ndarray
 
@@ -219,6 +221,10 @@ def walk_feedforward(plan, model: BodyModel, *, gravity_m_s2: float = 9.81) -> W
        (the ZMP reference split by where it lies between the feet's reference points,
        :func:`gaitlab.motion.rollover.plan_feet`), each part at its foot's reference point
        shifted by the plan's ZMP minus its reference, so the parts sum to ``F`` at the ZMP.
+       The limbs' angular momentum needs a moment the point mass does not: a first inverse
+       dynamics gives it (the trunk's residual moment); its roll and pitch parts move the
+       centres of pressure (to the plan's multibody ZMP), its yaw part is a friction couple
+       at the stance feet (by load share).
     3. Inverse dynamics (RNEA) of the free body moving as planned under those forces: the
        12 joint torques are the feed-forward; the trunk's residual wrench is what the
        point-mass force leaves unexplained.
@@ -256,9 +262,18 @@ def walk_feedforward(plan, model: BodyModel, *, gravity_m_s2: float = 9.81) -> W
     cops[:, :, :2] += (plan.zmp_plan_in_world_m - plan.zmp_reference_in_world_m)[:, None, :]
     share = feet.load_share
     forces = share[:, :, None] * total[:, None, :]
+    velocity, acceleration = model.velocity(joints_d, trunk_d), model.velocity(joints_dd, trunk_dd)
     contacts = tuple(ContactForce(f"{side}_foot", cops[:, k], forces[:, k]) for k, side in enumerate(SIDES))
-    generalized = model.inverse_dynamics(configurations, model.velocity(joints_d, trunk_d),
-                                         model.velocity(joints_dd, trunk_dd), contacts)
+    residual = model.base_forces(model.inverse_dynamics(configurations, velocity, acceleration, contacts))
+    # the limbs' angular momentum: roll and pitch moments move the CoP (the multibody ZMP), the
+    # yaw moment is the friction's free moment at the stance feet, both by load share
+    fz = np.maximum(total[:, 2], 1e-9)
+    mb_shift = np.column_stack([-residual[:, 4] / fz, residual[:, 3] / fz]) * (total[:, 2] > 1.0)[:, None]
+    cops[:, :, :2] += mb_shift[:, None, :]
+    yaw = np.zeros((n, 2, 3))
+    yaw[:, :, 2] = share * residual[:, 5:6]
+    contacts = tuple(ContactForce(f"{side}_foot", cops[:, k], forces[:, k], yaw[:, k]) for k, side in enumerate(SIDES))
+    generalized = model.inverse_dynamics(configurations, velocity, acceleration, contacts)
     jac = model.spatial_jacobians(configurations, tuple(f"{s}_foot" for s in SIDES), cops)
     wrench_t = np.zeros((n, 12, 6))
     for k in range(len(SIDES)):
@@ -271,7 +286,7 @@ def walk_feedforward(plan, model: BodyModel, *, gravity_m_s2: float = 9.81) -> W
     zmp = np.einsum("nk,nki->ni", share, cops[:, :, :2])
     return WalkFeedForward(tau_nm=model.joint_torques(generalized), com_in_world_m=com, com_velocity_in_world_m_s=com_d,
                            foot_force_in_world_n=forces, cop_in_world_m=cops, zmp_in_world_m=zmp,
-                           base_residual=model.base_forces(generalized), wrench_jacobian_t=wrench_t)
+                           multibody_zmp_shift_m=mb_shift, base_residual=model.base_forces(generalized), wrench_jacobian_t=wrench_t)
 
 
 __all__ = ["FeedForward", "WalkFeedForward", "feedforward", "planned_com", "standing_feedforward",

@@ -157,6 +157,31 @@ def _shift_support_point(plan: CoMPlan, forward_m: float) -> CoMPlan:
                    parameters=dict(plan.parameters, support_point_forward_m=forward_m))
 
 
+def correct_com(plan: CoMPlan, zmp_correction_m: np.ndarray, horizon_s: float = 1.6) -> CoMPlan:
+    """The plan with its CoM moved by the cart–table response (preview control) to ``−zmp_correction_m``.
+
+    ``zmp_correction_m`` (N, 2) m is what the multibody ZMP adds to the point-mass ZMP; the CoM
+    correction ``Δc`` has the point-mass ZMP ``Δc − (z_c/g) Δc̈ ≈ −zmp_correction_m``, so the
+    corrected plan's multibody ZMP is back on the original point-mass ZMP (to the extent
+    the limbs' motion is unchanged by the small shift). Vertical motion is kept.
+    """
+    from gaitlab.motion.preview import preview_track
+    e = np.asarray(zmp_correction_m, float)
+    if e.shape != plan.zmp_in_world_m.shape or not np.all(np.isfinite(e)):
+        raise InputError(f"walk plan: zmp_correction_m must be finite with shape {plan.zmp_in_world_m.shape}")
+    dt = float(plan.time_s[1] - plan.time_s[0])
+    g = float(plan.parameters.get("gravity_m_s2", 9.81))
+    com, vel, acc = plan.com_in_world_m.copy(), plan.com_velocity_in_world_m_s.copy(), plan.com_acceleration_in_world_m_s2.copy()
+    for axis in (0, 1):
+        states, _ = preview_track(-e[:, axis] + 0.0, dt, plan.com_height_m, horizon_s, g)
+        com[:, axis] += states[:, 0] - states[0, 0]
+        vel[:, axis] += states[:, 1]
+        acc[:, axis] += states[:, 2]
+    from gaitlab.motion.lipm import point_mass_zmp
+    return replace(plan, com_in_world_m=com, com_velocity_in_world_m_s=vel, com_acceleration_in_world_m_s2=acc,
+                   zmp_in_world_m=point_mass_zmp(com, acc, g))
+
+
 def com_above_pelvis_m(spec: BodySpec, hip_height_m: float) -> np.ndarray:
     """Whole-body CoM minus the pelvis (3,) m, standing upright with the soles flat under the hips."""
     eye = np.eye(3)
@@ -183,7 +208,7 @@ def plan_walk(spec: BodySpec, *, pattern: str = "lipm", steps: int = 10,
               support_point_forward_m: float | None = None, feet: str = "rolling",
               heel_strike_rad: float | None = None, toe_off_rad: float | None = None,
               contact_stiffness_n_m: float = 2.0e5, toe_stiffness_nm_rad: float = 0.6 * 180.0 / np.pi,
-              **planner_options) -> WalkPlan:
+              zmp_correction_m: np.ndarray | None = None, **planner_options) -> WalkPlan:
     """Plan a straight walk and solve it into joint targets.
 
     Parameters
@@ -210,6 +235,11 @@ def plan_walk(spec: BodySpec, *, pattern: str = "lipm", steps: int = 10,
         (default: preview 10° and 20°, LIPM 0: flat).
     contact_stiffness_n_m, toe_stiffness_nm_rad : the simulator's sphere and toe springs (the
         rolling feet's sink and toe bend).
+    zmp_correction_m : (N, 2) the plan's multibody ZMP minus its point-mass ZMP (the limbs'
+        angular momentum, :func:`gaitlab.motion.feedforward.walk_feedforward` of a first plan),
+        m: the CoM pattern is moved by the cart–table response to its negative
+        (:func:`correct_com`, Kajita et al. 2003's second preview stage), so the multibody
+        ZMP of the plan follows the planner's ZMP.
     planner_options : passed to the planner (e.g. ``double_support_s``, ``shift_s``).
 
     Raises
@@ -243,6 +273,8 @@ def plan_walk(spec: BodySpec, *, pattern: str = "lipm", steps: int = 10,
     plan = planner(step_length_m, width, step_period_s, steps, com_height_m, standing_com, dt_s=dt_s,
                    **planner_options)
     plan = _shift_support_point(plan, support_point_forward_m)
+    if zmp_correction_m is not None:
+        plan = correct_com(plan, zmp_correction_m, float(planner_options.get("horizon_s", 1.6)))
 
     feet_plan = None
     if feet == "rolling":
