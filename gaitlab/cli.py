@@ -95,11 +95,12 @@ def build_parser() -> argparse.ArgumentParser:
                    help="experiment 3: comma-separated joints held at zero on both legs "
                         "(default hip_roll,hip_yaw,ankle_roll)")
     g = p.add_argument_group("experiment 1 (walking pattern)")
-    g.add_argument("--steps", type=_positive_int, default=12, metavar="N", help="number of steps (default 12)")
-    g.add_argument("--step-length", type=_positive_float, default=None, metavar="M", help="step length in m")
-    g.add_argument("--step-period", type=_positive_float, default=None, metavar="S", help="step period in s")
-    g.add_argument("--pattern", choices=("lipm", "preview"), default="lipm",
-                   help="lipm: the thesis's 3D-LIPM (default); preview: ZMP preview control with double support")
+    g.add_argument("--steps", type=_positive_int, default=20, metavar="N", help="number of steps (default 20)")
+    g.add_argument("--step-length", type=_positive_float, default=None, metavar="M", help="step length in m (default 0.3)")
+    g.add_argument("--step-period", type=_positive_float, default=None, metavar="S", help="step period in s (default 0.5)")
+    g.add_argument("--pattern", choices=("lipm", "preview"), default="preview",
+                   help="preview (default): ZMP preview control with double support and heel-to-toe feet; "
+                        "lipm: the thesis's 3D-LIPM (flat feet, instant support switches)")
 
     p = sub.add_parser("bench", help="benchmark the simulation loop against bare PyBullet")
     p.add_argument("--out", type=Path, default=None, metavar="FILE", help="JSON file (default runs/bench/<id>.json)")

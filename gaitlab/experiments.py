@@ -664,11 +664,13 @@ def experiment_1(*, steps: int = WALK_STEPS, step_length_m: float | None = None,
               "balance": _balance_config(plan, params, spec.total_mass_kg()) if ff is not None and balance else None,
               "push": None if push is None else {"time_s": push[0], "duration_s": push[1],
                                                  "force_n": list(map(float, push[2]))}}
-    return execute("experiment-1", spec, sim_def, config, out=out, runs_root=runs_root,
+    result = execute("experiment-1", spec, sim_def, config, out=out, runs_root=runs_root,
                    extra_metrics=lambda log, signals: walk_metrics(spec, plan, urdf, log, signals, ff),
                    extra_states=lambda log: _plan_states(plan, log.n_filled),
-                   extra_figures=lambda folder, log, signals: _walk_figures(folder, plan, log, signals),
+                   extra_figures=lambda folder, log, signals: _walk_figures(folder, plan, log, signals, ff),
                    stride_window_s=steady_stride_window_s(plan), params=params)  # launch and stop strides left out
+    result.extra.update(plan=plan, plan_com=plan.com_plan_in_world_m, feedforward=ff)
+    return result
 
 
 def _balance_config(plan, params: SimParams, body_mass_kg: float) -> dict:
@@ -716,12 +718,13 @@ def _plan_states(plan, n: int) -> dict:
     return {"plan_support_foot": support, "plan_phase": np.asarray(plan.phase[:n])}
 
 
-def _walk_figures(folder: Path, plan, log: SimLog, signals) -> list:
+def _walk_figures(folder: Path, plan, log: SimLog, signals, ff=None) -> list:
     try:
         from gaitlab.output import walk_figures
     except ImportError:
         return []
-    return walk_figures.write_walk_figures(folder, plan, log, signals)
+    return walk_figures.write_walk_figures(folder, plan, log, signals,
+                                           None if ff is None else ff.zmp_in_world_m)
 
 
 #: Touch-down window for the touch-down torque peaks: from this long before a planned touch-down ...

@@ -20,7 +20,7 @@ APEX = 0.05
 def plan(request):
     # check_limits=True (default): the flat-foot swing at 0.70 m pelvis needs ~45 deg ankle
     # dorsiflexion, inside body.py's 50 deg range.
-    return plan_walk(SPEC, pattern=request.param, steps=5, swing_apex_m=APEX)
+    return plan_walk(SPEC, pattern=request.param, steps=5, swing_apex_m=APEX, feet="flat")
 
 
 def _fk_soles(plan):

@@ -1,11 +1,13 @@
 """Experiment 1's figures: the walking plan against what the robot did (matplotlib, Agg, 150 dpi).
 
-:func:`write_walk_figures` writes four PNGs into a run directory:
+:func:`write_walk_figures` writes five PNGs into a run directory:
 
 * ``walk_cog.png`` — CoG x and y against time with the plan's CoG and support point (the
   thesis's Fig. 3.8: the CoG's lateral sinusoid between the feet).
 * ``walk_tracking.png`` — plan against robot: CoG error, sole heights and sole x of both feet.
 * ``walk_feet.png`` — the soles' trajectories, side view (x–z) and top view (x–y).
+* ``walk_zmp.png`` — measured ZMP against the plan's over time, with the measured gait
+  phases of both feet (heel strike, foot flat, push-off) and the plan's double support.
 * ``walk_zmp_top.png`` — ZMP and CoG paths over the planned and the actual footprints, seen
   from above (long walks are cut into rows of at most :data:`TOP_VIEW_ROW_M` m).
 
@@ -223,12 +225,62 @@ def zmp_top_view(plan, log: SimLog, signals: GaitSignals, path: Path | str) -> P
         return _save(fig, path)
 
 
-def write_walk_figures(folder: Path | str, plan, log: SimLog, signals: GaitSignals) -> list[Path]:
-    """Write experiment 1's four figures into ``folder``; returns their paths (none for an empty log)."""
+#: Colours of the measured gait phases (swing, heel strike, foot flat, push-off) in :func:`zmp_against_plan`.
+PHASE_COLORS = ("white", "tab:orange", "tab:green", "tab:purple")
+
+
+def zmp_against_plan(plan, log: SimLog, signals: GaitSignals, path: Path | str,
+                     planned_zmp_in_world_m: np.ndarray | None = None) -> Path:
+    """ZMP x and y against time, measured (contact spheres) and planned, over the gait phases.
+
+    ``planned_zmp_in_world_m`` (N, 2): the plan's ZMP (the feed-forward's; default the
+    point-mass ZMP of the CoM plan). Bottom panel: each foot's measured phase (H, F, P; swing
+    blank) as coloured lanes, the plan's double support hatched.
+    """
+    from gaitlab.analysis.signals import PHASE_LABELS
+    n = _n(plan, log)
+    t, r = log.time_s[:n], _rows(n)
+    planned = plan.zmp_plan_in_world_m if planned_zmp_in_world_m is None else planned_zmp_in_world_m
+    with mpl.rc_context(_STYLE):
+        fig = _figure(8, 7)
+        axes = fig.subplots(3, 1, sharex=True, gridspec_kw={"height_ratios": [3, 3, 1.4]})
+        for a, (ax, label) in enumerate(zip(axes[:2], ("x forward", "y lateral"))):
+            _support_bands(ax, t, plan.support[:n])
+            ax.plot(t[r], planned[r, a], **PLAN_STYLE, label="plan: ZMP")
+            ax.plot(t[r], signals.zmp_contact_in_world_m[r, a], color="tab:red", lw=0.8, label="robot: ZMP")
+            ax.set_ylabel(f"{label} (m)")
+        error = np.linalg.norm(signals.zmp_contact_in_world_m[:n] - planned[:n], axis=1)
+        ok = np.isfinite(error)
+        axes[0].set_title(f"ZMP against the {plan.pattern} plan (RMS {1000 * np.sqrt(np.mean(error[ok] ** 2)):.0f} mm)")
+        handles, _ = axes[0].get_legend_handles_labels()
+        axes[0].legend(handles=handles + _support_patches(), loc="upper left", ncols=2)
+        lanes = axes[2]
+        dt = float(t[1] - t[0]) if n > 1 else 0.0
+        for k, side in enumerate(SIDES):
+            for a, b, code in _runs(signals.phase[:n, k]):
+                if code > 0:
+                    lanes.axvspan(t[a], t[b - 1] + dt, ymin=0.55 - 0.5 * k, ymax=0.95 - 0.5 * k,
+                                  color=PHASE_COLORS[code], lw=0)
+        for a, b, code in _runs(plan.support[:n]):
+            if code < 0 and np.all(np.asarray(plan.phase[a:b]).astype(str) == "double"):
+                lanes.axvspan(t[a], t[b - 1] + dt, color="none", hatch="///", ec="0.5", lw=0)
+        lanes.set_yticks([0.75, 0.25], [SIDE_WORD[s] for s in SIDES])
+        lanes.set_ylim(0, 1)
+        lanes.legend(handles=[Patch(color=PHASE_COLORS[c], label=PHASE_LABELS[c]) for c in (1, 2, 3)]
+                     + [Patch(facecolor="none", hatch="///", ec="0.5", label="plan: double support")],
+                     loc="upper left", ncols=4, fontsize="small")
+        lanes.set_xlabel("time (s)")
+        return _save(fig, path)
+
+
+def write_walk_figures(folder: Path | str, plan, log: SimLog, signals: GaitSignals,
+                       planned_zmp_in_world_m: np.ndarray | None = None) -> list[Path]:
+    """Write experiment 1's five figures into ``folder``; returns their paths (none for an empty log)."""
     folder = Path(folder)
     if _n(plan, log) < 2:
         return []
     return [
+        zmp_against_plan(plan, log, signals, folder / "walk_zmp.png", planned_zmp_in_world_m),
         cog_against_plan(plan, log, signals, folder / "walk_cog.png"),
         tracking(plan, log, signals, folder / "walk_tracking.png"),
         feet_trajectories(plan, log, signals, folder / "walk_feet.png"),
