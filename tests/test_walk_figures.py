@@ -31,7 +31,8 @@ def walk():
 
 def test_figures_are_valid_non_trivial_pngs(walk, tmp_path) -> None:
     paths = write_walk_figures(tmp_path, *walk)
-    assert sorted(p.name for p in paths) == ["walk_cog.png", "walk_feet.png", "walk_tracking.png", "walk_zmp_top.png"]
+    assert sorted(p.name for p in paths) == ["walk_cog.png", "walk_feet.png", "walk_tracking.png", "walk_zmp.png",
+                                            "walk_zmp_top.png"]
     for path in paths:
         assert path.read_bytes()[:8] == PNG_MAGIC
         image = imread(path)
