@@ -150,3 +150,31 @@ def test_damping_just_below_the_bound_settles_and_beyond_explicit_stability_does
     print(f"ankle roll Kd {2.4 * bound:.2f} (2.4 x the bound): error envelope {envelope.round(3)} rad")
     assert envelope.max() > 0.15  # the error grows past the step itself
     assert envelope[-1] > 0.03  # and is still large after 0.3 s (the stable servo: under 0.005)
+
+
+# ------------------------------------------------------------------------ hold and set_velocities
+def test_hold_trunk_keeps_the_trunk_still_then_the_rig_lets_it_fall(urdf_dir):
+    """Feet in the air: ``hold(hold_trunk=True)`` keeps the trunk where it is (0.1 mm over 0.3 s);
+    afterwards the rig's joints are passive again, so with ``set_velocities`` giving the trunk
+    (0.5, -0.2, 0) m/s the whole body flies ballistically: x, y at that speed, z falling ½ g t²."""
+    model = rig_model()
+    configuration = model.configuration(np.append(POSTURE, [0.0, 0.0])[None], np.array([[0.0, 0.0, 1.0]]))
+    still = np.zeros((1, model.model.nv))
+    gravity = model.joint_torques(model.inverse_dynamics(configuration, still, still))[0]
+    with Simulator(SPEC, urdf_dir / "wilson_rig.urdf", rig=True, params=DEFAULT) as sim:
+        sim.set_posture(POSTURE, clearance_m=0.3)
+        trunk0 = sim.trunk_origin_in_world_m()
+        sim.hold(POSTURE, 0.3, gravity, hold_trunk=True)
+        assert np.abs(sim.trunk_origin_in_world_m() - trunk0).max() < 1e-4
+        velocity = np.array([0.5, -0.2, 0.0])
+        sim.set_velocities(np.zeros(12), velocity)
+        n = 100
+        log, outcome = sim.run(np.tile(POSTURE, (n, 1)), np.zeros((n, 12)), np.tile(gravity, (n, 1)), limits=None)
+    assert outcome["status"] == "ok" and np.all(log.sphere_normal_force_n == 0.0)
+    t = log.time_s[-1]
+    moved = log.link_frame_position_in_world_m[-1, 0] - trunk0
+    expected = np.array([velocity[0] * t, velocity[1] * t, -0.5 * DEFAULT.gravity_m_s2 * t * t])  # 1 mm: the
+    # integrator's step (semi-implicit Euler falls ½ g t (t + dt): 0.5 mm more) and the hold's 0.1 mm
+    print(f"after {t:.3f} s of flight the trunk moved {moved.round(4)} m (ballistic: {expected.round(4)})")
+    np.testing.assert_allclose(moved, expected, atol=1e-3)
+
