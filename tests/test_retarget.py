@@ -96,8 +96,8 @@ def test_stance_feet_are_planted_but_for_the_legs_reach(source):
 @pytest.mark.parametrize("name", [
     "clip", pytest.param("walk", marks=pytest.mark.xfail(strict=True, reason=WALK_AT_FULL_REACH))])
 def test_stance_feet_hold_still_over_the_whole_stance(name):
-    """The whole stance, heel strike included: within 2 mm (the clip's legs enter the soft reach
-    band for the first 8 ms of its heel strikes, 1.4-1.6 mm)."""
+    """The whole stance, heel strike included: within 2 mm (the leg IK's reach saturation shortens
+    the clip's stance legs by up to 1.4-1.6 mm for the first ~10 ms after its heel strikes)."""
     plan = plan_of(name)
     if plan is None:
         pytest.skip("development data not present")
