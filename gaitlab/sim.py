@@ -422,14 +422,23 @@ class Simulator:
         """
         p = self.params
         inverse = np.linalg.inv(self.joint_inertia_kg_m2())
+
+        def rate(gains: np.ndarray, power: int) -> float:
+            return float(np.max(np.real(np.linalg.eigvals(inverse @ np.diag(gains))))) * p.dt_s ** power
+
         for name, gains, power in (("kd_nm_s_rad", self.kd_nm_s_rad, 1), ("kp_nm_rad", self.kp_nm_rad, 2)):
-            rate = float(np.max(np.real(np.linalg.eigvals(inverse @ np.diag(gains))))) * p.dt_s ** power
-            if rate >= 1.0:
-                worst = int(np.argmax(np.diag(inverse) * gains))
-                bound = gains[worst] / rate
-                raise InputError(f"servo gain {name} for {LEG_JOINTS[worst % 6]} ({gains[worst]:g}) is too high for "
-                                 f"dt = {p.dt_s * 1e3:g} ms: explicit integration is unstable (lower it below "
-                                 f"about {bound:.3g})")
+            if rate(gains, power) < 1.0:
+                continue
+            worst = int(np.argmax(np.diag(inverse) * gains))
+            # the stable bound of that joint's gain, the others as given (the legs' joints are coupled)
+            low, high = 0.0, float(gains[worst])
+            for _ in range(40):
+                trial = gains.copy()
+                trial[LEG_JOINTS.index(LEG_JOINTS[worst % 6])::6] = 0.5 * (low + high)
+                low, high = (0.5 * (low + high), high) if rate(trial, power) < 1.0 else (low, 0.5 * (low + high))
+            raise InputError(f"servo gain {name} for {LEG_JOINTS[worst % 6]} ({gains[worst]:g}) is too high for "
+                             f"dt = {p.dt_s * 1e3:g} ms: explicit integration is unstable (lower it below "
+                             f"{low:.3g}, the others as they are)")
 
     def close(self) -> None:
         if self.client is not None and pb.isConnected(self.client):

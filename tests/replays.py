@@ -75,7 +75,7 @@ def synthetic_walk():
     """
     from gaitlab.motion.trial import JointTrial
     from gaitlab.motion.walk import plan_walk, steady_stride_window_s
-    walk = plan_walk(SPEC, pattern="preview", steps=8, vertical_fraction=0.0)
+    walk = plan_walk(SPEC, pattern="preview", steps=8, vertical_fraction=0.0, feet="flat")
     start, stop = np.searchsorted(walk.time_s, steady_stride_window_s(walk))
     q = walk.q_rad[start:stop]
     return JointTrial(np.arange(len(q)) * DT, q, "synthetic:preview-walk"), walk, int(start)

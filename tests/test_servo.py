@@ -62,7 +62,7 @@ def test_a_gain_above_the_stable_bound_is_refused_by_name(urdf_dir, name, factor
     message = _refusal(urdf_dir, _gains(name, joint, value))
     assert message is not None
     assert name in message and LEG_JOINTS[joint] in message and f"{value:g}" in message
-    bound = float(re.search(r"below about ([0-9.e+]+)", message).group(1))
+    bound = float(re.search(r"below ([0-9.e+]+)", message).group(1))
     assert 0 < bound < value
 
 
@@ -72,7 +72,7 @@ def test_the_check_refuses_exactly_above_its_bound(urdf_dir):
     lo, hi = DEFAULT.kd_nm_s_rad[5], 100.0
     assert _refusal(urdf_dir, _gains("kd_nm_s_rad", 5, lo)) is None
     message = _refusal(urdf_dir, _gains("kd_nm_s_rad", 5, hi))
-    named = float(re.search(r"below about ([0-9.e+]+)", message).group(1))
+    named = float(re.search(r"below ([0-9.e+]+)", message).group(1))
     for _ in range(12):
         mid = 0.5 * (lo + hi)
         lo, hi = (mid, hi) if _refusal(urdf_dir, _gains("kd_nm_s_rad", 5, mid)) is None else (lo, mid)
@@ -80,14 +80,9 @@ def test_the_check_refuses_exactly_above_its_bound(urdf_dir):
     assert lo == pytest.approx(named, rel=0.05)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "the refusal's 'lower it below about X' extrapolates linearly from the refused gain (X = gain / rate), "
-    "but the largest mode of M⁻¹ Kd is not proportional to one joint's gain when the others couple to it: "
-    "knee Kd = 60 is refused with 'below about 34.3', yet 32.6 is refused too (the knee's real edge is 30.3; "
-    "hip pitch Kd 400 -> 'below about 183', real edge 150)"))
 def test_a_gain_below_the_named_bound_is_accepted(urdf_dir):
     message = _refusal(urdf_dir, _gains("kd_nm_s_rad", 3, 60.0))
-    named = float(re.search(r"below about ([0-9.e+]+)", message).group(1))
+    named = float(re.search(r"below ([0-9.e+]+)", message).group(1))
     assert _refusal(urdf_dir, _gains("kd_nm_s_rad", 3, 0.95 * named)) is None
 
 
@@ -138,16 +133,16 @@ def test_a_swing_leg_settles_after_a_step_in_its_target(urdf_dir, joint):
 
 
 def test_damping_just_below_the_bound_settles_and_beyond_explicit_stability_does_not(urdf_dir, monkeypatch):
-    """Ankle roll damping at 0.9 of the check's bound (accepted) settles like the default; at 2.4 times
+    """Ankle roll damping at 0.9 of the check's bound (accepted) settles like the default; at 2.6 times
     the bound — above explicit integration's own limit λ dt < 2, the check bypassed — it does not."""
     message = _refusal(urdf_dir, _gains("kd_nm_s_rad", 5, 100.0))
-    bound = float(re.search(r"below about ([0-9.e+]+)", message).group(1))
+    bound = float(re.search(r"below ([0-9.e+]+)", message).group(1))
     high = _step_response(urdf_dir, 5, 0.1, _gains("kd_nm_s_rad", 5, 0.9 * bound), 300)
     assert _envelope(np.abs(high[:, 5]), 50)[-1] < 0.005
     monkeypatch.setattr(Simulator, "_check_servo_stability", lambda self: None)
-    unstable = _step_response(urdf_dir, 5, 0.1, _gains("kd_nm_s_rad", 5, 2.4 * bound), 300)
+    unstable = _step_response(urdf_dir, 5, 0.1, _gains("kd_nm_s_rad", 5, 2.6 * bound), 300)
     envelope = _envelope(np.abs(unstable[:, 5]), 50)
-    print(f"ankle roll Kd {2.4 * bound:.2f} (2.4 x the bound): error envelope {envelope.round(3)} rad")
+    print(f"ankle roll Kd {2.6 * bound:.2f} (2.6 x the bound): error envelope {envelope.round(3)} rad")
     assert envelope.max() > 0.15  # the error grows past the step itself
     assert envelope[-1] > 0.03  # and is still large after 0.3 s (the stable servo: under 0.005)
 

@@ -255,16 +255,15 @@ class _Legs:
         self.soft = params.soft_reach_m
 
     def ik(self, side: str, ankle_rel: np.ndarray, rotation: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(N, 6) angles and (N,) excess distance beyond the soft band's start, trunk at the origin."""
+        """(N, 6) angles and (N,) how far short of the asked ankle the saturated leg falls (m), trunk at the origin."""
         hip = np.array([0.0, self.spec.hip_y_m(side), 0.0])
         v = ankle_rel - hip
         d = np.linalg.norm(v, axis=1)
         knee = self.limit - self.soft
-        excess = np.maximum(d - knee, 0.0)
-        d_eff = np.where(d > knee, self.limit - self.soft * np.exp(-excess / self.soft), d)
+        d_eff = np.where(d > knee, self.limit - self.soft * np.exp(-np.maximum(d - knee, 0.0) / self.soft), d)
         q = leg_ik(self.spec, side, np.zeros(3), np.eye(3), hip + v * (d_eff / d)[:, None], rotation,
                    check_limits=False)
-        return q, excess
+        return q, d - d_eff  # how far the saturated leg falls short of the asked ankle
 
 
 # ------------------------------------------------------------------ the steps

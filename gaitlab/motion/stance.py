@@ -104,8 +104,11 @@ def stance_from_heights(height_m: np.ndarray, dt_s: float, *, contact_height_m: 
     For sources that carry their own character (the DeepMimic clip: its humanoid's foot boxes
     on its root trajectory): a foot is in stance while its lowest point is within
     ``contact_height_m`` of the ground, runs shorter than ``debounce_s`` merged away. The
-    source's contact timing, independent of Wilson's legs; 2 cm reproduces the clip's own
-    52 % stance and 5 % double support (its feet skim the ground: 1.8–2.1 cm give 0–11 %).
+    source's contact timing, independent of Wilson's legs. On the clip the raw 2 cm rule gives
+    its own 52 % stance and 5 % double support (its feet skim the ground: 1.8–2.1 cm give
+    0–11 %); the 50 ms debounce bridges the ~34 ms in which the lifting foot rises just above
+    2 cm before its last ~30 ms of contact, so each toe-off comes 63 ms later: 54–55 % stance,
+    9 % double support.
     """
     stance = np.asarray(height_m, float) <= contact_height_m
     return _debounce(stance, max(1, int(round(debounce_s / dt_s))))
