@@ -78,11 +78,14 @@ class SimParams:
 
     Contact: friction is PyBullet's single Coulomb coefficient (the thesis's kinetic
     0.8 and its 0.1 m/s threshold cannot be expressed). Contact stiffness 2e5 N/m is the
-    thesis's (200/0.001); the damping is 2e3 N·s/m, about critical for a 5 kg foot on one
-    sphere, where the thesis's 2e4 (stiffness/10) is ten times overdamped and meets a
-    landing foot with ``c v`` at once (2 kN at 0.1 m/s: the foot is thrown back, a bounce
-    that measured 1.7 BW for a millisecond, then nothing). In the quiet-stance posture it
-    loads a standing foot's spheres as the lever rule says (checked by ``tests/test_sim.py``).
+    thesis's (200/0.001); the damping is 1e3 N·s/m, half critical for a 5 kg foot on one
+    sphere. The thesis's 2e4 (stiffness/10) is ten times overdamped and meets a landing foot
+    with ``c v`` at once (2 kN at 0.1 m/s: the foot is thrown back, a bounce that measured
+    1.7 BW for a millisecond, then nothing); and the forefoot landing flat after a heel
+    strike meets ``n c v`` over its spheres: measured on the clip's foot-flat peaks, 3e3 →
+    1.73 BW, 2e3 → 1.53, 1e3 → 1.44 (the real walk: 1.39), with no bouncing contact. In the
+    quiet-stance posture it loads a standing foot's spheres as the lever rule says (checked by
+    ``tests/test_sim.py``).
     Servo: ``servo="impedance"`` with per-joint gains ``kp_nm_rad`` and ``kd_nm_s_rad`` in
     :data:`gaitlab.model.LEG_JOINTS` order (hip yaw, hip roll, hip pitch, knee, ankle pitch,
     ankle roll; both legs alike), or ``servo="motor"``: PyBullet's position motor
@@ -105,7 +108,7 @@ class SimParams:
     gravity_m_s2: float = 9.81
     friction: float = 0.9
     contact_stiffness_n_m: float = 2.0e5
-    contact_damping_n_s_m: float = 2.0e3
+    contact_damping_n_s_m: float = 1.0e3
     solver_iterations: int = 50
     servo: str = "impedance"
     kp_nm_rad: tuple = (300.0, 1000.0, 1000.0, 150.0, 600.0, 300.0)
