@@ -33,7 +33,7 @@ urdf: $(STAMP) ## Regenerate urdf/wilson.urdf and urdf/wilson_rig.urdf from the 
 stand: $(STAMP) ## Standing check: the free biped standing still (runs/stand/<id>/)
 	$(GAITLAB) stand
 
-experiment-1: $(STAMP) ## LIPM + closed-form IK walk on the free-floating biped (runs/experiment-1/<id>/)
+experiment-1: $(STAMP) ## Walking pattern (preview-control ZMP; --pattern lipm: 3D-LIPM) + closed-form IK walk on the free-floating biped (runs/experiment-1/<id>/)
 	$(GAITLAB) experiment 1
 
 experiment-2: $(STAMP) ## Replay the embedded human walking clip on the trunk rig (runs/experiment-2/<id>/)

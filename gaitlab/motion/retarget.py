@@ -737,7 +737,7 @@ def _report(trial, q_src, q, t, stance, stances, footholds, trunk, walking_speed
     names = {"l": "left", "r": "right"}
     acc = np.gradient(np.gradient(trunk, dt_s, axis=0), dt_s, axis=0)
     return {
-        "method": "stance feet planted (foot-velocity stance rule), trunk path and footholds by least squares, "
+        "method": "stance feet planted (timing: stance_from), trunk path and footholds by least squares, "
                   "loaded heel/flat/toe rockers, swing clearance",
         "sagittal": bool(sagittal),
         "walking_speed_m_s": float(walking_speed),
