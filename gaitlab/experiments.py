@@ -384,8 +384,6 @@ def _plan_replay(replay, spec, lock, retarget: str, params: SimParams, urdf: Pat
                               sagittal=sagittal)
     else:
         plan = source_plan(replay, spec, params=rparams)
-    if margin != (0, 0):
-        plan = plan.window(margin[0], len(plan.time_s) - margin[1])
     locked = [f"{s}_{j}" for s in ("l", "r") for j in lock]
     if locked and not sagittal:  # the plan's feet were not made for these locks: zero them afterwards
         from dataclasses import replace
@@ -394,6 +392,9 @@ def _plan_replay(replay, spec, lock, retarget: str, params: SimParams, urdf: Pat
         plan = replace(plan, q_rad=q, report={**plan.report, "locks_applied_after_planning": locked})
     ff = feedforward(plan, spec, model, contact_stiffness_n_m=params.contact_stiffness_n_m,
                      toe_stiffness_nm_rad=params.toe_stiffness_nm_rad, gravity_m_s2=params.gravity_m_s2)
+    if margin != (0, 0):  # cut after the feed-forward: its smoothing and derivatives end in the margin
+        stop = len(plan.time_s) - margin[1]
+        plan, ff = plan.window(margin[0], stop), ff.window(margin[0], stop)
     return plan, ff, model, locked
 
 

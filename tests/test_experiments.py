@@ -87,6 +87,22 @@ def test_locking_the_frontal_and_transverse_joints_steadies_the_cog(runs):
         assert np.all(q[:, experiments.ACTUATED_JOINTS.index(name)] == 0.0)
 
 
+def test_a_looped_clip_repeats_to_its_last_stride(runs):
+    """The clip loops, so every simulated cycle carries the same joint torques: the last cycle's
+    peak |torque| per joint within 5 % (or 2 N·m) of the cycle before it. (A feed-forward
+    computed on the cut plan ends in its smoothing's edge: the last heel strike's hip moment
+    was 25 % high.)"""
+    for run in runs:
+        log = run.log
+        period = int(round(run.metrics["gait"]["left"]["stride_time_s"] / log.dt_s))
+        n_joints = log.q_target_rad.shape[1]
+        tau = np.abs(log.torque_nm[: log.n_filled, :n_joints])
+        last = tau[-period:].max(axis=0)
+        before = tau[-2 * period:-period].max(axis=0)
+        assert np.all(np.abs(last - before) <= np.maximum(0.05 * before, 2.0)), (
+            run.metrics["experiment"], dict(zip(log.joint_names, np.round(last - before, 1))))
+
+
 def test_unknown_locked_joint_is_refused():
     with pytest.raises(InputError, match="unknown joint 'knee_roll'"):
         experiments.parse_lock("hip_roll,knee_roll")

@@ -65,6 +65,11 @@ class FeedForward:
     trunk_com_velocity_in_world_m_s: np.ndarray
     trunk_force_jacobian_t: np.ndarray
 
+    def window(self, start: int, stop: int) -> "FeedForward":
+        """The samples ``[start, stop)`` (with :meth:`ReplayPlan.window`: a feed-forward computed on
+        the padded plan, so that its smoothing and derivatives have no ends where it is used)."""
+        return FeedForward(**{name: getattr(self, name)[start:stop] for name in self.__dataclass_fields__})
+
 
 #: Zero-phase low-pass of the planned motion before it is differentiated for the feed-forward, Hz.
 SMOOTHING_HZ = 12.0
