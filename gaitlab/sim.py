@@ -223,9 +223,22 @@ class Simulator:
     urdf_path : the URDF written from ``spec`` (free or rig variant).
     rig : True when ``urdf_path`` is the rig variant.
     params : SimParams.
+    profile : optional dict: :meth:`run` then times its loop per part into it
+        (:attr:`profile`; off by default).
     """
 
-    def __init__(self, spec: BodySpec, urdf_path: Path, *, rig: bool, params: SimParams | None = None):
+    #: Profiling hook (``None``: off, the loop as it always runs). A dict, given to the
+    #: constructor or set here on the class (every simulator a run creates then uses it; what
+    #: ``gaitlab bench`` does in its own process), makes :meth:`run` time each part of its loop
+    #: into it: seconds per part of :data:`PROFILE_PARTS`, ``total`` (the loop's ``wall_s``),
+    #: ``steps`` and ``runs`` (one entry per run: servo, steps, feed-forward, trunk feedback),
+    #: summed over the runs. The timed loop is the same loop, each part called through a timer.
+    profile: dict | None = None
+
+    def __init__(self, spec: BodySpec, urdf_path: Path, *, rig: bool, params: SimParams | None = None,
+                 profile: dict | None = None):
+        if profile is not None:
+            self.profile = profile
         self.spec = spec
         self.rig = rig
         self.params = params or SimParams()
@@ -532,6 +545,7 @@ class Simulator:
         n = len(q_target_rad)
         if q_target_rad.shape != (n, 12) or qd_target_rad_s.shape != (n, 12):
             raise InputError(f"targets must be (N, 12) arrays, got {q_target_rad.shape} and {qd_target_rad_s.shape}")
+        tau_ff_given = tau_ff_nm is not None
         if tau_ff_nm is None:
             tau_ff_nm = np.zeros((n, 12))
         tau_ff_nm = np.asarray(tau_ff_nm, float)
@@ -551,6 +565,7 @@ class Simulator:
         last_check = -1
         self._min_contact_distance_m = 0.0
         feedback = trunk_feedback if self.params.servo == "impedance" else None
+        with_feedback = None
         if feedback is not None:
             if np.shape(feedback.jacobian_t) != (n, 12, 3) or np.shape(feedback.position_in_world_m) != (n, 3):
                 raise InputError(f"trunk feedback must cover the {n} steps: jacobian_t (N, 12, 3), position (N, 3)")
@@ -558,23 +573,32 @@ class Simulator:
             stiffness, damping = np.asarray(feedback.stiffness_n_m, float), np.asarray(feedback.damping_n_s_m, float)
             trunk_position = self._trunk_com_position()
             trunk_velocity = self._trunk_com_velocity()
+
+            def with_feedback(k, ff, trunk_position, trunk_velocity):
+                force = (stiffness * (feedback.position_in_world_m[k] - trunk_position)
+                         + damping * (feedback.velocity_in_world_m_s[k] - trunk_velocity))
+                return ff + feedback.jacobian_t[k] @ force
+        # The loop's parts; with the profiling hook on, each is called through a timer instead.
+        command, step, read_state, check = self._command, pb.stepSimulation, self._read_state, self._check
+        if self.profile is not None:
+            command, step, read_state, check, with_feedback = _timed_parts(
+                self.profile, command=command, step=step, read_state=read_state, fault_check=check,
+                feedback=with_feedback)
         try:
             state = self._joint_state()
             for k in range(n):
                 ff = tau_ff_nm[k]
-                if feedback is not None:
-                    force = (stiffness * (feedback.position_in_world_m[k] - trunk_position)
-                             + damping * (feedback.velocity_in_world_m_s[k] - trunk_velocity))
-                    ff = ff + feedback.jacobian_t[k] @ force
-                tau = self._command(q_target_rad[k], qd_target_rad_s[k], state, ff)
-                pb.stepSimulation(physicsClientId=c)
-                self._read_state(log, k, tau)
+                if with_feedback is not None:
+                    ff = with_feedback(k, ff, trunk_position, trunk_velocity)
+                tau = command(q_target_rad[k], qd_target_rad_s[k], state, ff)
+                step(physicsClientId=c)
+                read_state(log, k, tau)
                 state = (log.q_rad[k], log.qd_rad_s[k])
                 trunk_position = log.link_com_position_in_world_m[k, 0]
                 trunk_velocity = log.link_com_velocity_in_world_m_s[k, 0]
                 log.n_filled = k + 1
                 if limits is not None and k % limits.check_every == 0:
-                    fault, over_since = self._check(log, k, start_height, limits, over_since, last_check)
+                    fault, over_since = check(log, k, start_height, limits, over_since, last_check)
                     last_check = k
                     self._min_contact_distance_m = 0.0
                     if fault:
@@ -598,6 +622,12 @@ class Simulator:
             log.n_filled = int(np.argmin(finite))
             outcome.update(step=log.n_filled - 1, time_s=float(log.time_s[log.n_filled - 1]) if log.n_filled else 0.0)
         outcome["wall_s"] = time.perf_counter() - t0
+        if self.profile is not None:
+            self.profile["total"] += outcome["wall_s"]
+            self.profile["steps"] += log.n_filled
+            self.profile["runs"].append({"servo": self.params.servo, "steps": log.n_filled,
+                                         "feedforward": self.params.servo == "impedance" and tau_ff_given,
+                                         "trunk_feedback": feedback is not None})
         log = log.truncated()
         self._post_process(log)
         return log, outcome
@@ -759,6 +789,33 @@ class Simulator:
         log.meta["max_penetration_m"] = deepest if np.isfinite(deepest) else 0.0
 
 
+#: The parts of :meth:`Simulator.run`'s loop that its profiling hook times (``Simulator.profile``).
+PROFILE_PARTS = ("feedback", "command", "step", "read_state", "fault_check")
+
+
+def _timed_parts(profile: dict, **parts: Callable | None) -> tuple:
+    """The loop's parts (``PROFILE_PARTS`` by name) wrapped to add their wall time (s) to ``profile``.
+
+    Prepares ``profile`` (zeroed parts, ``total``, ``steps``, ``runs``; existing sums kept).
+    A part given as ``None`` (no trunk feedback) stays ``None``. Returns them in the order given.
+    """
+    for key in PROFILE_PARTS + ("total",):
+        profile.setdefault(key, 0.0)
+    profile.setdefault("steps", 0)
+    profile.setdefault("runs", [])
+    clock = time.perf_counter
+
+    def timed(key: str, fn: Callable) -> Callable:
+        def part(*args, **kwargs):
+            t = clock()
+            result = fn(*args, **kwargs)
+            profile[key] += clock() - t
+            return result
+        return part
+
+    return tuple(None if fn is None else timed(key, fn) for key, fn in parts.items())
+
+
 def _read_contacts(points, sphere_column: dict, log: SimLog, k: int) -> float:
     """Sum PyBullet contact points per sphere into row ``k``; return the deepest distance (m, < 0 inside).
 
@@ -851,5 +908,5 @@ def bare_step_cost_us(urdf_path: Path, spec: BodySpec, n_steps: int = 2000, para
         return float(np.median(times) * 1e6)
 
 
-__all__ = ["BODY_LINKS", "FaultLimits", "SimParams", "Simulator", "TrunkFeedback", "torque_limits_nm",
+__all__ = ["BODY_LINKS", "PROFILE_PARTS", "FaultLimits", "SimParams", "Simulator", "TrunkFeedback", "torque_limits_nm",
            "bare_step_cost_us", "forward_kinematics"]
