@@ -894,17 +894,40 @@ def forward_kinematics(urdf_path: Path, q_actuated_rad: np.ndarray, *, trunk_ori
         pb.disconnect(c)
 
 
-def bare_step_cost_us(urdf_path: Path, spec: BodySpec, n_steps: int = 2000, params: SimParams | None = None) -> float:
-    """Median cost in µs of a bare ``stepSimulation`` with the model standing (benchmark baseline)."""
+def bare_step_cost_us(urdf_path: Path, spec: BodySpec, n_steps: int = 2000, params: SimParams | None = None,
+                      stats: dict | None = None) -> float:
+    """Median cost in µs of a bare ``stepSimulation`` with the free model standing still (benchmark baseline).
+
+    The model stands in its quiet-stance posture (:meth:`Simulator.quiet_stance_posture`,
+    the standing check's) held by PyBullet's position motor, whatever ``params.servo`` says:
+    the motor's targets persist from step to step, so the timed loop is ``stepSimulation``
+    alone. (The impedance servo's ``TORQUE_CONTROL`` torques last one step: without a command
+    per step the body is unactuated and collapses.) With straight legs the body rocks on its
+    heels (6 to 16 loaded spheres), which would time a mix of contact states.
+    ``stats``, when given, receives what was measured: servo, posture, the loaded spheres
+    before and after, and how far the trunk moved meanwhile (m).
+    """
+    from dataclasses import replace
+    params = replace(params or SimParams(), servo="motor")
     with Simulator(spec, urdf_path, rig=False, params=params) as sim:
-        sim.set_posture(np.zeros(12))
-        sim.hold(np.zeros(12), 0.3)
+        q = sim.quiet_stance_posture()
+        sim.set_posture(q)
+        sim.hold(q, 0.3)
         c = sim.client
+
+        def loaded() -> int:  # getContactPoints item [9]: normal force
+            return sum(1 for pt in pb.getContactPoints(bodyA=sim.robot, bodyB=sim.plane, physicsClientId=c)
+                       if pt[9] > 0)
+        start, loaded_start = sim.trunk_origin_in_world_m(), loaded()
         times = np.empty(n_steps)
         for k in range(n_steps):
             t = time.perf_counter()
             pb.stepSimulation(physicsClientId=c)
             times[k] = time.perf_counter() - t
+        if stats is not None:
+            stats.update(servo=params.servo, posture="quiet stance", steps=n_steps, loaded_spheres_start=loaded_start,
+                         loaded_spheres_end=loaded(),
+                         trunk_moved_m=float(np.linalg.norm(sim.trunk_origin_in_world_m() - start)))
         return float(np.median(times) * 1e6)
 
 
