@@ -8,16 +8,27 @@ error.
 Measured (medians over ``repeats``):
 
 ``bare_step_us``
-    One bare ``stepSimulation`` of the free model standing (:func:`gaitlab.sim.bare_step_cost_us`), µs.
-per experiment ``"1"``, ``"2"``, ``"3"`` (short runs, default trial and model):
+    One bare ``stepSimulation`` of the free model standing still (:func:`gaitlab.sim.bare_step_cost_us`):
+    the quiet-stance posture held by PyBullet's position motor, whose targets persist between
+    steps, so nothing but ``stepSimulation`` runs per step (the impedance servo's torques last
+    one step: without its per-step command the body collapses), µs. ``bare_step`` says how it
+    stood: loaded spheres before and after, how far the trunk moved.
+per experiment ``"1"``, ``"2"``, ``"3"`` (short runs, default trial and model), each on the
+servo it runs on by default (``servo``; ``loop``: feed-forward and trunk feedback as run):
+experiment 1 on the position motor, 2 and 3 on the impedance servo with the feed-forward
+and the trunk feedback:
     ``loop_step_us``: ``Simulator.run``'s wall time / steps (control, toe springs,
     ``stepSimulation``, sensing, logging into the SimLog, fault checks), µs.
-    ``loop_over_bare_ratio``: ``loop_step_us / bare_step_us`` (target ≤ 1.15).
-    ``breakdown_us``: one extra, instrumented call (experiment 3: both its runs) split per step into ``command``
-    (motor commands and toe springs), ``read_state`` (sensing and logging),
-    ``fault_check`` and ``step_and_loop`` (the rest: ``stepSimulation`` and the loop's
-    own bookkeeping), µs; ``loop_over_insitu_step_ratio`` is its total over ``step_and_loop``
-    (the loop against the step of this model in this motion, not the standing one).
+    ``loop_over_bare_ratio``: ``loop_step_us / bare_step_us``, against
+    ``loop_over_bare_ratio_target`` (``TARGETS``: 1.4 for the impedance loop, 1.15 for the
+    motor's) in ``meets_loop_target``.
+    ``breakdown_us``: one extra call with the simulator's profiling hook on (``Simulator.profile``;
+    experiment 3: both its runs) split per step into ``feedback`` (the trunk feedback's
+    torque), ``command`` (servo torques, toe springs, the motor call), ``step``
+    (``stepSimulation``), ``read_state`` (sensing and logging), ``fault_check`` and ``loop``
+    (the rest: the loop's own bookkeeping and the timers'), µs; ``loop_over_insitu_step_ratio``
+    is its total over ``step`` (the loop against the step of this model in this motion, not
+    the standing one) and ``overhead_us`` its total minus ``step`` (what gaitlab adds per step).
     ``realtime_factor``: simulated s / wall s of the whole experiment call (trial
     loading, settling, loop, analysis, outputs); ``sim_realtime_factor`` the loop's alone.
     ``analysis_recording_fraction``: ``outputs.analysis_recording_figures_wall_s /
@@ -31,14 +42,12 @@ per experiment ``"1"``, ``"2"``, ``"3"`` (short runs, default trial and model):
     about 30 s of wall time, on by default, ``rss_60s=False`` skips it).
 
 Every experiment is measured in its own fresh process (``spawn``) so that its peak RSS is
-its own; experiment 1 is skipped, with a note, while ``experiments.experiment_1`` does
-not exist.
+its own (and the profiling hook, set on the class there, reaches no other run).
 """
 
 from __future__ import annotations
 
 import datetime as _dt
-import inspect
 import json
 import math
 import os
@@ -59,65 +68,43 @@ from gaitlab.output.rundir import atomic_path, write_json_atomic
 
 BENCH_ROOT = Path("runs") / "bench"
 EXPERIMENTS = ("1", "2", "3")
-#: Targets the numbers are compared with (reported, never asserted).
-TARGETS = {"loop_over_bare_ratio_max": 1.15, "analysis_recording_fraction_max": 0.10, "peak_rss_60s_mb_max": 500.0}
-BREAKDOWN_PARTS = ("command", "step_and_loop", "read_state", "fault_check")
+#: Targets the numbers are compared with (reported, never asserted). The loop's: 1.4× bare for
+#: the impedance servo (feed-forward computed before the loop, no dynamics call per step), and
+#: the position motor's original 1.15×.
+TARGETS = {"loop_over_bare_ratio_max": 1.4, "loop_over_bare_ratio_max_motor": 1.15,
+           "analysis_recording_fraction_max": 0.10, "peak_rss_60s_mb_max": 500.0}
+#: The per-step parts of the breakdown: the profiling hook's, then the rest of the loop.
+BREAKDOWN_PARTS = ("feedback", "command", "step", "read_state", "fault_check", "loop")
+
+
+def loop_target(servo: str) -> float:
+    """The ``loop_over_bare_ratio`` target of a loop on ``servo``."""
+    return TARGETS["loop_over_bare_ratio_max_motor" if servo == "motor" else "loop_over_bare_ratio_max"]
 
 
 # ---------------------------------------------------------------- instrumentation
 @contextmanager
-def _timed_loop_parts(totals: dict):
-    """Accumulate wall time (s) of the Simulator's per-step methods while ``Simulator.run`` runs.
+def _profiling(profile: dict):
+    """Every ``Simulator.run`` meanwhile times its loop into ``profile`` (the simulator's profiling hook).
 
-    Patches ``Simulator._command``, ``_read_state`` and ``_check`` on the class (the
-    settling ``hold`` also calls ``_command``; those calls are not counted) and restores
-    them on exit. ``totals`` gets ``command``, ``read_state``, ``fault_check``, ``run``
-    (seconds) and ``steps``.
+    Sets ``Simulator.profile`` on the class (the simulators are made inside the experiments)
+    and puts back what was there on exit. Only ``run`` is timed, not the settling ``hold``.
     """
     from gaitlab.sim import Simulator
-    original = {name: getattr(Simulator, name) for name in ("_command", "_read_state", "_check", "run")}
-    for key in ("command", "read_state", "fault_check", "run"):
-        totals.setdefault(key, 0.0)
-    totals.setdefault("steps", 0)
-    inside = {"run": False}
-
-    def timed(method, key):
-        def wrapper(*args, **kwargs):
-            if not inside["run"]:
-                return method(*args, **kwargs)
-            t = time.perf_counter()
-            try:
-                return method(*args, **kwargs)
-            finally:
-                totals[key] += time.perf_counter() - t
-        return wrapper
-
-    def run(self, *args, **kwargs):
-        inside["run"] = True
-        try:
-            log, outcome = original["run"](self, *args, **kwargs)
-        finally:
-            inside["run"] = False
-        totals["run"] += outcome["wall_s"]
-        totals["steps"] += log.n_filled
-        return log, outcome
-
-    Simulator._command = timed(original["_command"], "command")
-    Simulator._read_state = timed(original["_read_state"], "read_state")
-    Simulator._check = timed(original["_check"], "fault_check")
-    Simulator.run = run
+    previous = Simulator.__dict__.get("profile")
+    Simulator.profile = profile
     try:
-        yield totals
+        yield profile
     finally:
-        for name, method in original.items():
-            setattr(Simulator, name, method)
+        Simulator.profile = previous
 
 
-def _breakdown_us(totals: dict) -> dict:
-    """Per-step costs in µs from :func:`_timed_loop_parts` totals."""
-    steps = max(int(totals["steps"]), 1)
-    parts = {k: totals[k] / steps * 1e6 for k in ("command", "read_state", "fault_check")}
-    parts["step_and_loop"] = totals["run"] / steps * 1e6 - sum(parts.values())
+def _breakdown_us(profile: dict) -> dict:
+    """Per-step costs in µs (``BREAKDOWN_PARTS``) from a filled ``Simulator.profile``."""
+    from gaitlab.sim import PROFILE_PARTS
+    steps = max(int(profile["steps"]), 1)
+    parts = {k: profile[k] / steps * 1e6 for k in PROFILE_PARTS}
+    parts["loop"] = profile["total"] / steps * 1e6 - sum(parts.values())
     return {k: parts[k] for k in BREAKDOWN_PARTS}
 
 
@@ -127,9 +114,7 @@ def _call_experiment(name: str, out: Path, strides: int):
     from gaitlab import experiments
     t0 = time.perf_counter()
     if name == "1":
-        fn = experiments.experiment_1
-        kwargs = {"steps": max(2 * strides, 4)} if "steps" in inspect.signature(fn).parameters else {}
-        result = fn(out=out, **kwargs)
+        result = experiments.experiment_1(out=out, steps=max(2 * strides, 4))
     elif name == "2":
         result = experiments.experiment_2(out=out, strides=strides)
     else:
@@ -169,17 +154,25 @@ def _measure_experiment(name: str, repeats: int, strides: int) -> dict:
                 "rrd_bytes_per_sim_s": (rrd.stat().st_size if rrd.is_file() else math.nan) / _simulated_s(m),
                 "call_wall_s": call_wall_s,
             })
-        totals: dict = {}
-        with _timed_loop_parts(totals):
-            _call_experiment(name, Path(tmp) / "instrumented", strides)
+            servo = json.loads((result.run_dir / "config.json").read_text())["sim"]["servo"]
+        profile: dict = {}
+        with _profiling(profile):
+            _call_experiment(name, Path(tmp) / "profiled", strides)
     numeric = [k for k in rows[0] if k != "status"]
     out = {k: float(np.median([r[k] for r in rows])) for k in numeric}
     out["steps"] = int(out["steps"])
     out["statuses"] = [r["status"] for r in rows]
     out["repeats"] = {k: [r[k] for r in rows] for k in numeric}
-    out["breakdown_us"] = _breakdown_us(totals)
+    out["servo"] = servo
+    runs = profile["runs"]  # how the loop ran: the profiled call's runs (experiment 3: its baseline, then locked)
+    out["loop"] = {"feedforward": runs[-1]["feedforward"], "trunk_feedback": runs[-1]["trunk_feedback"],
+                   "profiled_runs": runs}
+    out["breakdown_us"] = _breakdown_us(profile)
+    profiled = sum(out["breakdown_us"].values())
+    out["profiled_loop_step_us"] = profiled
     # The loop against its own stepSimulation (on this model, in this motion), not the standing one.
-    out["loop_over_insitu_step_ratio"] = sum(out["breakdown_us"].values()) / out["breakdown_us"]["step_and_loop"]
+    out["loop_over_insitu_step_ratio"] = profiled / out["breakdown_us"]["step"]
+    out["overhead_us"] = profiled - out["breakdown_us"]["step"]
     out["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0  # Linux: kB
     return out
 
@@ -223,27 +216,31 @@ def _bench_path(out: Path | None) -> Path:
 
 
 def write_breakdown_figure(path: Path, report: dict) -> Path:
-    """Stacked bars of the per-step cost (µs) of each measured experiment, bare step as a line."""
+    """Stacked bars of the per-step cost (µs) of each measured experiment, bare step and targets as lines."""
     from matplotlib.figure import Figure
     measured = {k: v for k, v in report["experiments"].items() if "breakdown_us" in v}
-    fig = Figure(figsize=(9.0, 4.2), layout="constrained")
+    fig = Figure(figsize=(9.5, 4.4), layout="constrained")
     ax = fig.add_subplot()
     names = list(measured)
     bottom = np.zeros(len(names))
     for part in BREAKDOWN_PARTS:
         values = np.array([measured[n]["breakdown_us"][part] for n in names])
-        ax.bar([f"experiment {n}" for n in names], values, bottom=bottom, label=part.replace("_", " "))
+        ax.bar([f"experiment {n}\n({measured[n]['servo']})" for n in names], values, bottom=bottom,
+               label=part.replace("_", " "))
         bottom += values
-    for n_i, total in enumerate(bottom):
-        ax.annotate(f"{total:.0f} µs (× {total / report['bare_step_us']:.2f})", (n_i, total), ha="center",
-                    va="bottom", fontsize=8)
+    for n_i, (name, total) in enumerate(zip(names, bottom)):
+        e = measured[name]
+        ax.annotate(f"{total:.0f} µs profiled\nloop {e['loop_step_us']:.0f} µs = "
+                    f"{e['loop_over_bare_ratio']:.2f}× bare", (n_i, total), ha="center", va="bottom", fontsize=8)
     bare = report["bare_step_us"]
     ax.axhline(bare, color="k", lw=1.2, label=f"bare stepSimulation, standing ({bare:.0f} µs)")
-    ax.axhline(bare * TARGETS["loop_over_bare_ratio_max"], color="k", lw=1, ls="--",
-               label=f"target {TARGETS['loop_over_bare_ratio_max']}× bare")
+    servos = sorted({e["servo"] for e in measured.values()})
+    for servo, style in zip(servos, ("--", ":")):
+        target = loop_target(servo)
+        ax.axhline(bare * target, color="k", lw=1, ls=style, label=f"target {target}× bare ({servo} loop)")
     ax.set_ylabel("wall time per 1 ms control step (µs)")
-    ax.set_ylim(0, max([bare * 1.3] + list(bottom * 1.25)))
-    ax.set_title("Simulation loop cost per step (one instrumented call; all its runs)", fontsize=10)
+    ax.set_ylim(0, max([bare * 1.6] + list(bottom * 1.3)))
+    ax.set_title("Simulation loop cost per step (one profiled call; all its runs)", fontsize=10)
     ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     path = Path(path)
     with atomic_path(path) as tmp:
@@ -252,15 +249,22 @@ def write_breakdown_figure(path: Path, report: dict) -> Path:
 
 
 def _table(report: dict) -> str:
-    lines = [f"bare stepSimulation (free model standing): {report['bare_step_us']:.1f} µs",
-             f"{'exp':>4} {'loop µs':>8} {'×bare':>6} {'RT×':>5} {'an+rec':>7} {'rrd kB/s':>9} {'RSS MB':>7}"]
+    b = report.get("bare_step", {})
+    lines = [f"bare stepSimulation (free model standing still, {b.get('posture')}, {b.get('servo')} servo): "
+             f"{report['bare_step_us']:.1f} µs",
+             f"{'exp':>4} {'servo':>9} {'loop µs':>8} {'×bare':>6} {'target':>6} {'met':>4} {'step µs':>8} "
+             f"{'×step':>6} {'RT×':>5} {'an+rec':>7} {'rrd kB/s':>9} {'RSS MB':>7}"]
     for name, e in report["experiments"].items():
         if "loop_step_us" not in e:
             lines.append(f"{name:>4} skipped: {e.get('note') or e.get('error')}")
             continue
-        lines.append(f"{name:>4} {e['loop_step_us']:8.1f} {e['loop_over_bare_ratio']:6.2f} {e['realtime_factor']:5.2f} "
-                     f"{e['analysis_recording_fraction']:7.1%} {e['rrd_bytes_per_sim_s'] / 1e3:9.0f} "
-                     f"{e['peak_rss_mb']:7.0f}")
+        lines.append(f"{name:>4} {e['servo']:>9} {e['loop_step_us']:8.1f} {e['loop_over_bare_ratio']:6.2f} "
+                     f"{e['loop_over_bare_ratio_target']:6.2f} {'yes' if e['meets_loop_target'] else 'no':>4} "
+                     f"{e['breakdown_us']['step']:8.1f} {e['loop_over_insitu_step_ratio']:6.2f} "
+                     f"{e['realtime_factor']:5.2f} {e['analysis_recording_fraction']:7.1%} "
+                     f"{e['rrd_bytes_per_sim_s'] / 1e3:9.0f} {e['peak_rss_mb']:7.0f}")
+        lines.append("     per step (µs, profiled): " + ", ".join(f"{k.replace('_', ' ')} {v:.1f}"
+                                                             for k, v in e["breakdown_us"].items()))
     if "peak_rss_60s_mb" in report:
         lines.append(f"peak RSS of a 60 s experiment-2 run: {report['peak_rss_60s_mb']:.0f} MB "
                      f"(target < {TARGETS['peak_rss_60s_mb_max']:.0f} MB)")
@@ -280,7 +284,6 @@ def run_bench(out: Path | None = None, repeats: int = 3, *, experiments: tuple[s
     strides : length of the replays (experiment 1 walks ``2 * strides`` steps).
     rss_60s : also measure the peak RSS of a 60 s experiment-2 run (about 30 s).
     """
-    from gaitlab import experiments as exp_module
     from gaitlab import __version__
     from gaitlab.experiments import urdf_for
     from gaitlab.model import preset
@@ -295,25 +298,29 @@ def run_bench(out: Path | None = None, repeats: int = 3, *, experiments: tuple[s
     try:
         spec = preset("wilson")
         urdf = urdf_for(spec, rig=False)
-        bare = [bare_step_cost_us(urdf, spec) for _ in range(repeats)]
+        bare_stats: list[dict] = [{} for _ in range(repeats)]
+        bare = [bare_step_cost_us(urdf, spec, stats=st) for st in bare_stats]
         report: dict = {
             "gaitlab_version": __version__, "created_utc": _dt.datetime.now(_dt.timezone.utc).isoformat(),
             "host": {"cpus": os.cpu_count(), "python": sys.version.split()[0], "load_avg_1min": os.getloadavg()[0]},
             "repeats": repeats, "strides": strides, "targets": TARGETS,
-            "bare_step_us": float(np.median(bare)), "bare_step_us_repeats": bare, "experiments": {},
+            "bare_step_us": float(np.median(bare)), "bare_step_us_repeats": bare,
+            "bare_step": {**{k: v for k, v in bare_stats[0].items() if k in ("servo", "posture", "steps")},
+                          "loaded_spheres": [[st["loaded_spheres_start"], st["loaded_spheres_end"]]
+                                             for st in bare_stats],
+                          "trunk_moved_m_max": max(st["trunk_moved_m"] for st in bare_stats)},
+            "experiments": {},
         }
         for name in experiments:
-            if name == "1" and not hasattr(exp_module, "experiment_1"):
-                report["experiments"][name] = {"skipped": True, "note": "experiments.experiment_1 does not exist "
-                                               "yet (LIPM walk not wired in); not measured"}
-                continue
-            sys.stderr.write(f"bench: experiment {name} ({repeats} runs + 1 instrumented)\n")
+            sys.stderr.write(f"bench: experiment {name} ({repeats} runs + 1 profiled)\n")
             try:
                 e = _in_fresh_process(_measure_experiment, name, repeats, strides)
             except Exception as exc:  # a broken experiment is reported, the others still measured
                 report["experiments"][name] = {"skipped": True, "error": f"{type(exc).__name__}: {exc}"}
                 continue
             e["loop_over_bare_ratio"] = e["loop_step_us"] / report["bare_step_us"]
+            e["loop_over_bare_ratio_target"] = loop_target(e["servo"])
+            e["meets_loop_target"] = bool(e["loop_over_bare_ratio"] <= e["loop_over_bare_ratio_target"])
             report["experiments"][name] = e
         if rss_60s:
             sys.stderr.write("bench: peak memory of a 60 s experiment-2 run (about 30 s)\n")

@@ -1,4 +1,4 @@
-"""The benchmark's bookkeeping (never its times): instrumentation, derived numbers, never overwriting."""
+"""The benchmark's bookkeeping (never its times): the profiling hook, derived numbers, never overwriting."""
 
 from __future__ import annotations
 
@@ -8,29 +8,63 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from gaitlab import bench, experiments
+from gaitlab import bench
 from gaitlab.errors import InputError
 from gaitlab.model import preset
-from gaitlab.sim import Simulator
+from gaitlab.sim import PROFILE_PARTS, SimParams, Simulator, TrunkFeedback
+
+N = 300
 
 
-def test_instrumentation_counts_only_the_run_and_restores_the_simulator(urdf_dir):
-    original = {name: Simulator.__dict__[name] for name in ("_command", "_read_state", "_check", "run")}
-    totals: dict = {}
-    with Simulator(preset("wilson"), urdf_dir / "wilson_rig.urdf", rig=True) as sim:
+def _rig_run(urdf_dir, profile: dict | None):
+    """A short rig run through every part of the loop: feed-forward, trunk feedback, fault checks."""
+    with Simulator(preset("wilson"), urdf_dir / "wilson_rig.urdf", rig=True, profile=profile) as sim:
         q = np.zeros(12)
         sim.set_posture(q, clearance_m=0.01)
-        with bench._timed_loop_parts(totals):
-            sim.hold(q, 0.05)  # settling: not part of the loop
-            log, outcome = sim.run(np.tile(q, (300, 1)), np.zeros((300, 12)))
-    assert {name: Simulator.__dict__[name] for name in original} == original
-    assert totals["steps"] == log.n_filled == 300
-    assert totals["run"] == outcome["wall_s"]
-    parts = bench._breakdown_us(totals)
-    assert set(parts) == set(bench.BREAKDOWN_PARTS)
+        sim.hold(q, 0.05)  # settling: not part of the loop
+        trunk = sim._trunk_com_position()
+        rng = np.random.default_rng(3)
+        params = SimParams()
+        feedback = TrunkFeedback(np.tile(trunk + [0.01, 0.0, 0.0], (N, 1)), np.zeros((N, 3)),
+                                 0.05 * rng.standard_normal((N, 12, 3)), np.asarray(params.trunk_stiffness_n_m),
+                                 np.asarray(params.trunk_damping_n_s_m))
+        tau_ff = np.tile(np.linspace(-5.0, 5.0, 12), (N, 1))
+        return sim.run(np.tile(q, (N, 1)), np.zeros((N, 12)), tau_ff, trunk_feedback=feedback)
+
+
+def test_profiling_hook_times_the_run_only_and_changes_nothing(urdf_dir):
+    assert Simulator.profile is None  # off unless asked for
+    plain_log, plain_outcome = _rig_run(urdf_dir, None)
+    profile: dict = {}
+    log, outcome = _rig_run(urdf_dir, profile)
+    assert Simulator.profile is None  # the instance's, not the class's
+    assert outcome["status"] == plain_outcome["status"] == "ok"
+    # The same loop: bit-identical logs with the hook on and off.
+    for name in plain_log.column_names():
+        np.testing.assert_array_equal(getattr(log, name), getattr(plain_log, name), err_msg=name)
+    assert profile["steps"] == log.n_filled == N
+    assert profile["runs"] == [{"servo": "impedance", "steps": N, "feedforward": True, "trunk_feedback": True}]
+    assert profile["total"] == outcome["wall_s"]
+    assert all(profile[k] > 0 for k in PROFILE_PARTS)
+    parts = bench._breakdown_us(profile)
+    assert tuple(parts) == bench.BREAKDOWN_PARTS and bench.BREAKDOWN_PARTS[:-1] == PROFILE_PARTS
     assert all(v > 0 for v in parts.values())
     # The parts add up to the loop's own wall time per step (µs).
-    assert sum(parts.values()) == pytest.approx(outcome["wall_s"] / 300 * 1e6, rel=1e-9)
+    assert sum(parts.values()) == pytest.approx(outcome["wall_s"] / N * 1e6, rel=1e-9)
+
+
+def test_profiling_context_reaches_every_simulator_and_is_taken_back(urdf_dir):
+    profile: dict = {}
+    with bench._profiling(profile):
+        for _ in range(2):  # experiment 3 makes two simulators: both are counted
+            with Simulator(preset("wilson"), urdf_dir / "wilson_rig.urdf", rig=True,
+                           params=SimParams(servo="motor")) as sim:
+                sim.set_posture(np.zeros(12), clearance_m=0.01)
+                sim.run(np.zeros((50, 12)), np.zeros((50, 12)))
+    assert Simulator.profile is None
+    assert profile["steps"] == 100 and len(profile["runs"]) == 2
+    assert profile["runs"][0] == {"servo": "motor", "steps": 50, "feedforward": False, "trunk_feedback": False}
+    assert profile["feedback"] == 0.0 and profile["command"] > 0  # no trunk feedback on the motor
 
 
 def test_bench_paths_are_fresh_and_never_overwritten(tmp_path, monkeypatch):
@@ -43,26 +77,45 @@ def test_bench_paths_are_fresh_and_never_overwritten(tmp_path, monkeypatch):
         bench._bench_path(tmp_path / "bench.txt")
 
 
-def test_run_bench_writes_consistent_numbers_and_skips_a_missing_experiment_1(tmp_path, monkeypatch):
-    monkeypatch.delattr(experiments, "experiment_1", raising=False)
+def test_run_bench_writes_consistent_numbers_on_each_experiments_own_servo(tmp_path):
     out = tmp_path / "bench.json"
     path = bench.run_bench(out=out, repeats=1, experiments=("1", "2"), strides=1, rss_60s=False)
     assert path == out
     report = json.loads(out.read_text())
     assert (tmp_path / report["figure"]).stat().st_size > 0
-    assert report["experiments"]["1"]["skipped"] and "experiment_1" in report["experiments"]["1"]["note"]
-    e = report["experiments"]["2"]
-    assert e["statuses"] == ["ok"]
+    assert report["targets"]["loop_over_bare_ratio_max"] == 1.4
+    assert report["targets"]["loop_over_bare_ratio_max_motor"] == 1.15
+    # The baseline stood still: on the motor, all its foot spheres loaded, the trunk where it was.
+    bare = report["bare_step"]
+    assert bare["servo"] == "motor" and bare["posture"] == "quiet stance"
+    assert all(start >= 12 and end >= 12 for start, end in bare["loaded_spheres"])
+    assert bare["trunk_moved_m_max"] < 0.002
+    assert report["bare_step_us"] == float(np.median(report["bare_step_us_repeats"])) > 0
+    # Experiment 1 on the position motor; 2 on the impedance servo as it runs: feed-forward and trunk feedback.
+    loops = {name: (e["servo"], e["loop"]["feedforward"], e["loop"]["trunk_feedback"])
+             for name, e in report["experiments"].items()}
+    assert loops == {"1": ("motor", False, False), "2": ("impedance", True, True)}
+    for name, e in report["experiments"].items():
+        assert e["statuses"] == ["ok"]
+        assert e["loop_over_bare_ratio"] == pytest.approx(e["loop_step_us"] / report["bare_step_us"], rel=1e-12)
+        assert e["loop_over_bare_ratio_target"] == (1.15 if name == "1" else 1.4)
+        assert e["meets_loop_target"] == (e["loop_over_bare_ratio"] <= e["loop_over_bare_ratio_target"])
+        assert e["sim_realtime_factor"] == pytest.approx(1e3 / e["loop_step_us"], rel=1e-6)  # 1 ms steps
+        # End to end (loading, settling, analysis, outputs) is slower than the loop alone.
+        assert e["realtime_factor"] < e["sim_realtime_factor"]
+        assert 0 < e["analysis_recording_fraction"] < 1
+        assert e["rrd_bytes_per_sim_s"] > 0
+        assert 50 < e["peak_rss_mb"] < 24_000  # a Python + PyBullet process, on this machine's RAM
+        parts = e["breakdown_us"]
+        assert tuple(parts) == bench.BREAKDOWN_PARTS
+        assert all(v > 0 for k, v in parts.items() if k != "feedback")
+        assert (parts["feedback"] > 0) == (name == "2")
+        assert e["profiled_loop_step_us"] == pytest.approx(sum(parts.values()), rel=1e-12)
+        assert e["loop_over_insitu_step_ratio"] == pytest.approx(e["profiled_loop_step_us"] / parts["step"], rel=1e-12)
+        assert e["overhead_us"] == pytest.approx(e["profiled_loop_step_us"] - parts["step"], rel=1e-9)
+        assert [r["steps"] for r in e["loop"]["profiled_runs"]] == [e["steps"]]  # the same run, profiled
     # One stride of the 1.2666 s clip at 1 ms (plus the closing sample).
-    assert abs(e["steps"] - 1267) <= 1
-    assert e["loop_over_bare_ratio"] == pytest.approx(e["loop_step_us"] / report["bare_step_us"], rel=1e-12)
-    assert e["sim_realtime_factor"] == pytest.approx(1e3 / e["loop_step_us"], rel=1e-6)  # 1 ms steps
-    # End to end (loading, settling, analysis, outputs) is slower than the loop alone.
-    assert e["realtime_factor"] < e["sim_realtime_factor"]
-    assert 0 < e["analysis_recording_fraction"] < 1
-    assert e["rrd_bytes_per_sim_s"] > 0
-    assert 50 < e["peak_rss_mb"] < 24_000  # a Python + PyBullet process, on this machine's RAM
-    assert all(v > 0 for v in e["breakdown_us"].values())
+    assert abs(report["experiments"]["2"]["steps"] - 1267) <= 1
     before = out.read_text()
     with pytest.raises(InputError, match="never overwritten"):
         bench.run_bench(out=out, repeats=1, experiments=("2",), rss_60s=False)
