@@ -22,6 +22,9 @@ and the trunk feedback:
     ``loop_over_bare_ratio``: ``loop_step_us / bare_step_us``, against
     ``loop_over_bare_ratio_target`` (``TARGETS``: 1.4 for the impedance loop, 1.15 for the
     motor's) in ``meets_loop_target``.
+    ``adjacent_bare_step_us``: the baseline measured again in the experiment's process just
+    before its runs, and ``loop_over_adjacent_bare_ratio`` against it (on a shared machine
+    the load changes between measurements; ``load_avg_1min`` before and after the runs).
     ``breakdown_us``: one extra call with the simulator's profiling hook on (``Simulator.profile``;
     experiment 3: both its runs) split per step into ``feedback`` (the trunk feedback's
     torque), ``command`` (servo torques, toe springs, the motor call), ``step``
@@ -133,6 +136,13 @@ def _simulated_s(metrics: dict) -> float:
 def _measure_experiment(name: str, repeats: int, strides: int) -> dict:
     """All numbers of one experiment (runs in its own process; see the module docstring)."""
     os.environ.setdefault("MPLBACKEND", "Agg")
+    from gaitlab.experiments import urdf_for
+    from gaitlab.model import preset
+    from gaitlab.sim import bare_step_cost_us
+    spec = preset("wilson")
+    load = [os.getloadavg()[0]]
+    # The baseline again, just before this experiment's runs: on a shared machine the load changes.
+    adjacent_bare_us = bare_step_cost_us(urdf_for(spec, rig=False), spec)
     rows = []
     with tempfile.TemporaryDirectory(prefix=f"gaitlab-bench-{name}-") as tmp:
         for i in range(repeats):
@@ -173,6 +183,9 @@ def _measure_experiment(name: str, repeats: int, strides: int) -> dict:
     # The loop against its own stepSimulation (on this model, in this motion), not the standing one.
     out["loop_over_insitu_step_ratio"] = profiled / out["breakdown_us"]["step"]
     out["overhead_us"] = profiled - out["breakdown_us"]["step"]
+    out["adjacent_bare_step_us"] = adjacent_bare_us
+    out["loop_over_adjacent_bare_ratio"] = out["loop_step_us"] / adjacent_bare_us
+    out["load_avg_1min"] = load + [os.getloadavg()[0]]  # before and after
     out["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0  # Linux: kB
     return out
 
@@ -251,7 +264,8 @@ def write_breakdown_figure(path: Path, report: dict) -> Path:
 def _table(report: dict) -> str:
     b = report.get("bare_step", {})
     lines = [f"bare stepSimulation (free model standing still, {b.get('posture')}, {b.get('servo')} servo): "
-             f"{report['bare_step_us']:.1f} µs",
+             f"{report['bare_step_us']:.1f} µs (load {report['host']['load_avg_1min']:.1f} on "
+             f"{report['host']['cpus']} CPUs)",
              f"{'exp':>4} {'servo':>9} {'loop µs':>8} {'×bare':>6} {'target':>6} {'met':>4} {'step µs':>8} "
              f"{'×step':>6} {'RT×':>5} {'an+rec':>7} {'rrd kB/s':>9} {'RSS MB':>7}"]
     for name, e in report["experiments"].items():
@@ -265,6 +279,9 @@ def _table(report: dict) -> str:
                      f"{e['rrd_bytes_per_sim_s'] / 1e3:9.0f} {e['peak_rss_mb']:7.0f}")
         lines.append("     per step (µs, profiled): " + ", ".join(f"{k.replace('_', ' ')} {v:.1f}"
                                                              for k, v in e["breakdown_us"].items()))
+        lines.append(f"     bare step just before: {e['adjacent_bare_step_us']:.1f} µs (loop × "
+                     f"{e['loop_over_adjacent_bare_ratio']:.2f}); load {e['load_avg_1min'][0]:.1f} -> "
+                     f"{e['load_avg_1min'][1]:.1f}")
     if "peak_rss_60s_mb" in report:
         lines.append(f"peak RSS of a 60 s experiment-2 run: {report['peak_rss_60s_mb']:.0f} MB "
                      f"(target < {TARGETS['peak_rss_60s_mb_max']:.0f} MB)")
