@@ -23,8 +23,9 @@ and the trunk feedback:
     ``loop_over_bare_ratio_target`` (``TARGETS``: 1.4 for the impedance loop, 1.15 for the
     motor's) in ``meets_loop_target``.
     ``adjacent_bare_step_us``: the baseline measured again in the experiment's process just
-    before its runs, and ``loop_over_adjacent_bare_ratio`` against it (on a shared machine
-    the load changes between measurements; ``load_avg_1min`` before and after the runs).
+    before each of its runs, and ``loop_over_adjacent_bare_ratio`` the median of each run's
+    loop over its own baseline (on a shared machine the load changes between measurements;
+    ``load_avg_1min`` before and after the runs).
     ``breakdown_us``: one extra call with the simulator's profiling hook on (``Simulator.profile``;
     experiment 3: both its runs) split per step into ``feedback`` (the trunk feedback's
     torque), ``command`` (servo torques, toe springs, the motor call), ``step``
@@ -140,12 +141,13 @@ def _measure_experiment(name: str, repeats: int, strides: int) -> dict:
     from gaitlab.model import preset
     from gaitlab.sim import bare_step_cost_us
     spec = preset("wilson")
+    urdf = urdf_for(spec, rig=False)
     load = [os.getloadavg()[0]]
-    # The baseline again, just before this experiment's runs: on a shared machine the load changes.
-    adjacent_bare_us = bare_step_cost_us(urdf_for(spec, rig=False), spec)
     rows = []
     with tempfile.TemporaryDirectory(prefix=f"gaitlab-bench-{name}-") as tmp:
         for i in range(repeats):
+            # The baseline again, just before each run: on a shared machine the load changes.
+            adjacent_bare_us = bare_step_cost_us(urdf, spec)
             result, call_wall_s = _call_experiment(name, Path(tmp) / f"run{i}", strides)
             m = _read_run(result.run_dir)
             simulated = _simulated_s(m)
@@ -153,10 +155,13 @@ def _measure_experiment(name: str, repeats: int, strides: int) -> dict:
             if baseline.is_file():  # experiment 3 simulates the experiment-2 baseline too
                 simulated += _simulated_s(json.loads(baseline.read_text()))
             rrd = result.run_dir / "recording.rrd"
+            loop_step_us = m["sim"]["wall_s"] / max(m["sim"]["steps"], 1) * 1e6
             rows.append({
                 "status": m["status"],
                 "steps": m["sim"]["steps"],
-                "loop_step_us": m["sim"]["wall_s"] / max(m["sim"]["steps"], 1) * 1e6,
+                "loop_step_us": loop_step_us,
+                "adjacent_bare_step_us": adjacent_bare_us,
+                "loop_over_adjacent_bare_ratio": loop_step_us / adjacent_bare_us,
                 "sim_realtime_factor": m["sim"]["realtime_factor"],
                 "realtime_factor": simulated / call_wall_s,
                 "analysis_recording_fraction": (m.get("outputs", {}).get("analysis_recording_figures_wall_s",
@@ -183,8 +188,6 @@ def _measure_experiment(name: str, repeats: int, strides: int) -> dict:
     # The loop against its own stepSimulation (on this model, in this motion), not the standing one.
     out["loop_over_insitu_step_ratio"] = profiled / out["breakdown_us"]["step"]
     out["overhead_us"] = profiled - out["breakdown_us"]["step"]
-    out["adjacent_bare_step_us"] = adjacent_bare_us
-    out["loop_over_adjacent_bare_ratio"] = out["loop_step_us"] / adjacent_bare_us
     out["load_avg_1min"] = load + [os.getloadavg()[0]]  # before and after
     out["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0  # Linux: kB
     return out

@@ -99,7 +99,7 @@ def test_run_bench_writes_consistent_numbers_on_each_experiments_own_servo(tmp_p
         assert e["statuses"] == ["ok"]
         assert e["loop_over_bare_ratio"] == pytest.approx(e["loop_step_us"] / report["bare_step_us"], rel=1e-12)
         assert e["loop_over_adjacent_bare_ratio"] == pytest.approx(e["loop_step_us"] / e["adjacent_bare_step_us"],
-                                                                 rel=1e-12)
+                                                                 rel=1e-12)  # one repeat: its own ratio
         assert len(e["load_avg_1min"]) == 2
         assert e["loop_over_bare_ratio_target"] == (1.15 if name == "1" else 1.4)
         assert e["meets_loop_target"] == (e["loop_over_bare_ratio"] <= e["loop_over_bare_ratio_target"])
