@@ -65,14 +65,11 @@ def test_replay_timing_agrees_with_the_clips_own_contacts(runs):
 
 def test_phases_agree_with_the_loaded_masks(runs):
     """Phase-derived stance and double support against the raw per-foot loaded masks (any sphere
-    above the threshold) over the same strides, in percentage points. The locked replay agrees
-    to 1 point; the free one has a 16-18 ms flight 43 ms after each landing (the clip's landing
-    foot snaps toward the midline), inside the stance for the phases (a gap shorter than the
-    30 ms contact debounce) and outside it for the raw mask: 1.3 points of stance."""
-    for run, stance_tol in zip(runs, (1.5, 1.0)):
+    above the threshold) over the same strides: within 1 percentage point, free and locked."""
+    for run in runs:
         gait = run.metrics["gait"]
         for side in ("left", "right"):
-            assert abs(gait[side]["stance_pct"] - gait[side]["loaded_stance_pct"]) < stance_tol, (run.run_dir, side)
+            assert abs(gait[side]["stance_pct"] - gait[side]["loaded_stance_pct"]) < 1.0, (run.run_dir, side)
         assert abs(gait["double_support_pct"] - gait["loaded_double_support_pct"]) < 1.0
 
 
