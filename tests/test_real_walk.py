@@ -71,3 +71,15 @@ def test_the_run_follows_its_plan(validated):
     assert min(tracking["vgrf_correlation_with_plan"]) >= 0.9
     assert max(tracking["trunk_rms_m"]) <= 0.01  # m
     assert m["trial"]["time_offset_s"] == pytest.approx(0.45)
+
+
+def test_phases_agree_with_the_loaded_masks(validated):
+    """No whole stride fits the 1.35 s walk: over the analysed window, stance per side and double
+    support from the phases equal those of the raw loaded masks within 1 point, and no quality
+    warning is raised."""
+    m, _ = validated
+    window = m["gait"]["window"]
+    for side in ("left", "right"):
+        assert abs(window["stance_pct"][side] - window["loaded_stance_pct"][side]) < 1.0, side
+    assert abs(window["double_support_pct"] - window["loaded_double_support_pct"]) < 1.0
+    assert m["quality"]["warnings"] == []
