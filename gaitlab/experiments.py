@@ -613,9 +613,10 @@ WALK_STEP_PERIOD_S = 0.5
 #: The walk's stabilizer (:class:`gaitlab.sim.BalanceFeedback`): DCM tracking at this rate, 1/s
 #: (horizontal CoM gains from :func:`gaitlab.sim.dcm_gains`) ...
 BALANCE_DCM_RATE_PER_S = 2.0
-#: ... the CoM height held by the legs' own impedance plus this, N/m and N·s/m ...
-BALANCE_VERTICAL_STIFFNESS_N_M = 1.0e4
-BALANCE_VERTICAL_DAMPING_N_S_M = 1.0e3
+#: ... the CoM height held by the legs' own impedance plus this, N/m and N·s/m (1e4 left the trunk
+#: 1.8 mm low in every double support, so the swing heel met the ground 15–30 ms early) ...
+BALANCE_VERTICAL_STIFFNESS_N_M = 5.0e4
+BALANCE_VERTICAL_DAMPING_N_S_M = 3.0e3
 #: ... and the trunk's orientation (roll, pitch, yaw), N·m/rad and N·m·s/rad.
 BALANCE_ORIENTATION_STIFFNESS_NM_RAD = (1500.0, 1500.0, 300.0)
 BALANCE_ORIENTATION_DAMPING_NM_S_RAD = (150.0, 150.0, 30.0)

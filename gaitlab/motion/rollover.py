@@ -113,6 +113,31 @@ def _end_state(x: np.ndarray, i: int, direction: int, dt_s: float) -> np.ndarray
     return np.vstack([x0, v, a])
 
 
+def smooth_within_runs(x: np.ndarray, mask: np.ndarray, sigma_samples: float) -> np.ndarray:
+    """``x`` (N, D) Gaussian-smoothed (standard deviation ``sigma_samples``) inside each run of ``mask``
+    on its own, its ends extended by point reflection (``2 x_end − x``); outside the runs unchanged.
+
+    A smoothing across a run's end would mix in what lies beyond it: at a lift-off, where the
+    loaded toe has lifted the ankle at a few dm/s and the unloaded foot then stops, it pulled the
+    smoothed ankle 2–3 mm below the toe spheres' ground. The point reflection keeps each end's
+    value and slope (it is exact for a straight line).
+    """
+    x = np.asarray(x, float)
+    out = x.copy()
+    mask = np.asarray(mask, bool)
+    edges = np.flatnonzero(np.diff(np.r_[0, mask.astype(np.int8), 0]))
+    for start, stop in zip(edges[::2], edges[1::2]):
+        seg = x[start:stop]
+        pad = min(int(np.ceil(4 * sigma_samples)), len(seg) - 1)
+        if pad < 1:
+            continue
+        head = 2 * seg[0] - seg[pad:0:-1]
+        tail = 2 * seg[-1] - seg[-2:-pad - 2:-1]
+        smoothed = gaussian_filter1d(np.concatenate([head, seg, tail]), sigma_samples, axis=0, mode="nearest")
+        out[start:stop] = smoothed[pad:pad + len(seg)]
+    return out
+
+
 def plan_feet(spec: BodySpec, plan: CoMPlan, body_mass_kg: float, *, heel_strike_rad: float = 0.0,
               toe_off_rad: float = 0.0, roll_s: float = DEFAULT_ROLL_S, heel_off_s: float = DEFAULT_HEEL_OFF_S,
               apex_m: float = 0.05, cop_heel_m: float = -0.04, cop_toe_m: float = 0.11,
@@ -210,8 +235,9 @@ def plan_feet(spec: BodySpec, plan: CoMPlan, body_mass_kg: float, *, heel_strike
         foot = stance_foot_offset(spec, pitch[:, side], normal[:, side], contact_stiffness_n_m=contact_stiffness_n_m,
                                   toe_stiffness_nm_rad=toe_stiffness_nm_rad)
         # the rockers' regime changes (toe straightening as the load leaves it) take a few ms in the
-        # formula: smoothed over SMOOTH_S so the plan stays C2 with bounded accelerations
-        offset = gaussian_filter1d(foot.ankle_offset_m, SMOOTH_S / dt, axis=0, mode="nearest")
+        # formula: smoothed over SMOOTH_S so the plan stays C2 with bounded accelerations; each stance
+        # on its own, so the touch-down and lift-off keep the loaded foot's position and speed
+        offset = smooth_within_runs(foot.ankle_offset_m, stance[:, side], SMOOTH_S / dt)
         ankle[:, side] = foothold[:, side] + np.array([0.0, 0.0, spec.ankle_height_m]) + offset
         toe[:, side] = np.where(stance[:, side], foot.toe_rad, 0.0)
     for side, a, b in swing_rows:
@@ -231,4 +257,4 @@ def plan_feet(spec: BodySpec, plan: CoMPlan, body_mass_kg: float, *, heel_strike
 
 
 __all__ = ["DEFAULT_HEEL_OFF_S", "DEFAULT_HEEL_STRIKE_RAD", "DEFAULT_ROLL_S", "DEFAULT_TOE_OFF_RAD", "FeetPlan",
-           "pitch_profile", "plan_feet"]
+           "pitch_profile", "plan_feet", "smooth_within_runs"]
