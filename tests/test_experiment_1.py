@@ -56,8 +56,8 @@ def test_touch_down_is_soft(walk) -> None:
     assert m["quality"]["peak_vertical_force_bw"] <= 1.5  # body weights
     assert m["quality"]["torque_limit_fraction"] <= 0.001  # share of samples
     assert m["walk"]["touchdown_torque_ratio"]["max"] <= 1.3  # touch-down peak / stance peak, per joint
-    # the toe leaves the ground when planned, the heel meets it when planned (measured: lift-offs
-    # within 2 ms, touch-downs 2–6 ms early); one 6 ms heel tap at the closing step remains
+    # the toe leaves the ground when planned, the heel meets it when planned (measured on the steady
+    # steps: lift-offs 1–3 ms early, touch-downs 2–6 ms early); one 6 ms heel tap at the closing step remains
     assert m["quality"]["spurious_contacts"] <= 1
 
 

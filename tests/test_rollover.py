@@ -59,8 +59,8 @@ def plan():
 
 def test_the_toe_leaves_the_ground_at_lift_off(plan) -> None:
     """At each planned push-off lift-off the foot's lowest sphere is on the ground (within the sink of
-    the last newtons) and clears it at once: 3 mm within 10 ms (the simulated toe then leaves within
-    2 ms of the plan; with the smoothing across lift-off it stayed 2.8 mm in the ground for 30 ms)."""
+    the last newtons) and clears it at once: 3 mm within 10 ms (the simulated toe then leaves 1–3 ms
+    before the plan; with the smoothing across lift-off it stayed 2.8 mm in the ground for 30 ms)."""
     feet = plan.feet
     checked = 0
     for side in (0, 1):
