@@ -92,6 +92,19 @@ def test_stride_window_keeps_only_the_strides_inside_it(walk):
         common_metrics(log, sig, stride_window_s=(3.0, 2.0))
 
 
+def test_the_stride_window_also_bounds_the_cog_block(walk):
+    """A CoM that stands for the first second, then walks at 0.6 m/s: over the window 1.5–4.0 s
+    the forward speed is 0.6 m/s (to 1e-9); over the whole run the standing second pulls it down."""
+    import dataclasses
+    log, _, sig = walk
+    com = sig.com_in_world_m.copy()
+    com[:, 0] = 0.6 * np.maximum(log.time_s - log.time_s[0] - 1.0, 0.0)
+    standing_then_walking = dataclasses.replace(sig, com_in_world_m=com)
+    windowed = common_metrics(log, standing_then_walking, stride_window_s=(1.5, 4.0))
+    assert windowed["cog"]["forward_speed_m_s"] == pytest.approx(0.6, abs=1e-9)
+    assert common_metrics(log, standing_then_walking)["cog"]["forward_speed_m_s"] < 0.58
+
+
 def test_nan_becomes_none_without_strides(walk):
     log, _, _ = walk
     short = log.truncated(900)  # one left heel strike, no complete stride

@@ -169,7 +169,8 @@ def common_metrics(log: SimLog, signals: GaitSignals, skip_s: float = 0.0,
     strides and stances that start after it. ``stride_window_s = (start, end)``, in s from
     ``time_s[0]`` like ``skip_s``, narrows the gait parameters (strides, stances, steps,
     slip) further to the strides and stances that start at or after ``start`` and end at or
-    before ``end`` (experiment 1: the planned steady steps, without launch and stop). ZMP
+    before ``end`` (experiment 1: the planned steady steps, without launch and stop), and the
+    ``cog`` block (forward speed, lateral drift and RMS) to the samples between them. ZMP
     lateral RMS is about its mean; CoM lateral RMS is about its linear trend (the trend is
     the drift, reported per stride).
 
@@ -221,7 +222,7 @@ def common_metrics(log: SimLog, signals: GaitSignals, skip_s: float = 0.0,
         "model_vs_contact_rms_m": float(_rms(np.linalg.norm(zm[both] - zc[both], axis=1))),
     }
 
-    tw, c = t[i0:], signals.com_in_world_m[i0:]
+    tw, c = t[g0:g1], signals.com_in_world_m[g0:g1]  # the gait window: experiment 1's steady steps
     finite = np.all(np.isfinite(c), axis=1)  # a diverged run ends on a non-finite row
     tw, c = tw[finite], c[finite]
     slope_y, icpt_y = np.polyfit(tw, c[:, 1], 1) if len(tw) >= 2 else (np.nan, np.nan)
