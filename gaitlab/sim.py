@@ -25,9 +25,7 @@ preallocated SimLog rows. The logged torque is the torque applied.
 
 from __future__ import annotations
 
-import math
 import time
-from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Callable
 
@@ -56,240 +54,17 @@ import pybullet_data  # noqa: E402
 from scipy.spatial.transform import Rotation
 
 from gaitlab.errors import InputError
-from gaitlab.model import (
-    ACTUATED_JOINTS, ALL_JOINTS, LEG_JOINTS, RIG_JOINTS, RIG_MOUNT_JOINT, SIDES, TOE_JOINTS,
-    BodySpec, sphere_link_name,
-)
-from gaitlab.model.urdf import SPHERE_MASS_KG
-from gaitlab.simlog import SimLog
+from gaitlab.feedback import BalanceFeedback, TrunkFeedback, balance_state, dcm_gains, orientation_error_rad
+from gaitlab.model import ACTUATED_JOINTS, ALL_JOINTS, LEG_JOINTS, RIG_JOINTS, RIG_MOUNT_JOINT, SIDES, TOE_JOINTS, BodySpec
+from gaitlab.model.geometry import BODY_LINKS, LEG_LINKS, SPHERE_MASS_KG, sphere_sites
+from gaitlab.params import SERVOS, FaultLimits, SimParams, check_faults, torque_limits_nm
+from gaitlab.profiling import PROFILE_PARTS, timed_parts
+from gaitlab.simlog import SimLog, derive_sphere_columns
 
-#: The 15 body links logged, trunk first (chain order per leg).
-LEG_LINKS = ("hip_yaw_link", "hip_roll_link", "thigh", "shank", "ankle_link", "foot", "toe_link")
-BODY_LINKS = ("trunk",) + tuple(f"{s}_{k}" for s in SIDES for k in LEG_LINKS)
-
-
-#: The joint servos (see the module docstring).
-SERVOS = ("impedance", "motor")
-
-
-@dataclass(frozen=True)
-class SimParams:
-    """Simulation parameters (SI units).
-
-    Contact: friction is PyBullet's single Coulomb coefficient (the thesis's kinetic
-    0.8 and its 0.1 m/s threshold cannot be expressed). Contact stiffness 2e5 N/m is the
-    thesis's (200/0.001); the damping is 1e3 N·s/m, half critical for a 5 kg foot on one
-    sphere. The thesis's 2e4 (stiffness/10) is ten times overdamped and meets a landing foot
-    with ``c v`` at once (2 kN at 0.1 m/s: the foot is thrown back, a bounce that measured
-    1.7 BW for a millisecond, then nothing); and the forefoot landing flat after a heel
-    strike meets ``n c v`` over its spheres: measured on the clip's foot-flat peaks, 3e3 →
-    1.73 BW, 2e3 → 1.53, 1e3 → 1.44 (the real walk: 1.39), with no bouncing contact. In the
-    quiet-stance posture it loads a standing foot's spheres as the lever rule says (checked by
-    ``tests/test_sim.py``).
-    Servo: ``servo="impedance"`` with per-joint gains ``kp_nm_rad`` and ``kd_nm_s_rad`` in
-    :data:`gaitlab.model.LEG_JOINTS` order (hip yaw, hip roll, hip pitch, knee, ankle pitch,
-    ankle roll; both legs alike), or ``servo="motor"``: PyBullet's position motor
-    (``position_gain``, ``velocity_gain`` on the target velocity). Both are clamped at
-    ``torque_limit_nm`` (hips ``hip_torque_limit_nm``). Default gains: stiff enough that the
-    feed-forward's errors cost a few degrees, soft enough that a leg meeting the ground is
-    a spring, not a constraint; damping ratios about 0.4 on the swing leg. The knee is the
-    softest (150 N·m/rad): along its length a bent stance leg is as stiff as
-    ``Kp_knee / (∂length/∂knee)²`` (≈ 37 kN/m at 20° of flexion, a person's leg spring),
-    so a few millimetres of disagreement with the ground cost tens, not hundreds, of
-    newtons. ``trunk_stiffness_n_m``/``trunk_damping_n_s_m`` (x, y, z) are the gains of the
-    :class:`TrunkFeedback` that keeps a replay's trunk on its planned path (2.3 Hz, critically
-    damped for Wilson; none vertically, where the legs hold it).
-    Toe: torque = -k q - c_eff q̇ with c_eff = c / (1 + c dt / I) (backward Euler),
-    k = 0.6 N·m/deg = 34.4 N·m/rad, c = 0.025 N·m·s/deg = 1.43 N·m·s/rad (thesis Table 2.4
-    read in Simscape's default units).
-    """
-
-    dt_s: float = 0.001
-    gravity_m_s2: float = 9.81
-    friction: float = 0.9
-    contact_stiffness_n_m: float = 2.0e5
-    contact_damping_n_s_m: float = 1.0e3
-    solver_iterations: int = 50
-    servo: str = "impedance"
-    kp_nm_rad: tuple = (300.0, 1000.0, 1000.0, 150.0, 600.0, 300.0)
-    kd_nm_s_rad: tuple = (3.0, 40.0, 40.0, 10.0, 4.0, 1.0)
-    trunk_stiffness_n_m: tuple = (2.0e4, 2.0e4, 2.0e4)
-    trunk_damping_n_s_m: tuple = (2.8e3, 2.8e3, 2.8e3)
-    position_gain: float = 0.1
-    velocity_gain: float = 1.0
-    torque_limit_nm: float = 300.0
-    hip_torque_limit_nm: float = 600.0
-    toe_stiffness_nm_rad: float = 0.6 * 180.0 / math.pi
-    toe_damping_nm_s_rad: float = 0.025 * 180.0 / math.pi
-
-    def __post_init__(self) -> None:
-        checks = {
-            "dt_s": self.dt_s > 0 and self.dt_s <= 0.01,
-            "gravity_m_s2": self.gravity_m_s2 > 0,
-            "friction": self.friction > 0,
-            "contact_stiffness_n_m": self.contact_stiffness_n_m > 0,
-            "contact_damping_n_s_m": self.contact_damping_n_s_m > 0,
-            "solver_iterations": self.solver_iterations >= 1,
-            "position_gain": 0 < self.position_gain <= 1,
-            "velocity_gain": 0 <= self.velocity_gain <= 10,
-            "torque_limit_nm": self.torque_limit_nm > 0,
-            "hip_torque_limit_nm": self.hip_torque_limit_nm > 0,
-            "toe_stiffness_nm_rad": self.toe_stiffness_nm_rad >= 0,
-            "toe_damping_nm_s_rad": self.toe_damping_nm_s_rad >= 0,
-        }
-        for name, ok in checks.items():
-            value = getattr(self, name)
-            if not (np.isfinite(value) and ok):
-                raise InputError(f"simulation parameter {name}={value!r} is out of range (dt_s in (0, 0.01] s; "
-                                 "gains in (0, 1]; stiffness, damping and limits positive)")
-        if self.servo not in SERVOS:
-            raise InputError(f"servo {self.servo!r}: choose one of {', '.join(SERVOS)}")
-        for name in ("kp_nm_rad", "kd_nm_s_rad"):
-            value = np.asarray(getattr(self, name), float)
-            if value.shape != (6,) or not np.all(np.isfinite(value)) or np.any(value < 0):
-                raise InputError(f"simulation parameter {name}={getattr(self, name)!r}: give six gains >= 0 "
-                                 "(hip yaw, hip roll, hip pitch, knee, ankle pitch, ankle roll)")
-        for name in ("trunk_stiffness_n_m", "trunk_damping_n_s_m"):
-            value = np.asarray(getattr(self, name), float)
-            if value.shape != (3,) or not np.all(np.isfinite(value)) or np.any(value < 0):
-                raise InputError(f"simulation parameter {name}={getattr(self, name)!r}: give three gains >= 0 (x, y, z)")
-
-    def to_dict(self) -> dict:
-        out = asdict(self)
-        out["kp_nm_rad"] = dict(zip(LEG_JOINTS, map(float, self.kp_nm_rad)))
-        out["kd_nm_s_rad"] = dict(zip(LEG_JOINTS, map(float, self.kd_nm_s_rad)))
-        return out
-
-
-@dataclass(frozen=True)
-class FaultLimits:
-    """When a run is stopped as a fault (checked every ``check_every`` steps).
-
-    fell: trunk origin below ``fall_height_fraction`` of its start height, or (free
-    trunk) tilted more than ``fall_tilt_deg``. diverged: NaN/inf state, a CoM speed above
-    ``max_speed_m_s`` or a sphere centre deeper than ``max_penetration_m`` under the
-    ground. tracking_lost: an actuated joint more than ``max_tracking_error_rad`` from
-    its target for longer than ``tracking_window_s``.
-    """
-
-    fall_height_fraction: float = 0.7
-    fall_tilt_deg: float = 20.0
-    max_speed_m_s: float = 20.0
-    max_penetration_m: float = 0.02
-    max_tracking_error_rad: float = 0.5
-    tracking_window_s: float = 0.1
-    check_every: int = 10
-
-
-def torque_limits_nm(params: SimParams) -> np.ndarray:
-    """(12,) the servo's torque limit of each actuated joint (ACTUATED_JOINTS order), N·m."""
-    return np.array([params.hip_torque_limit_nm if "_hip_" in name else params.torque_limit_nm
-                     for name in ACTUATED_JOINTS])
-
-
-def _quat_rotate(quat_xyzw: np.ndarray, v: np.ndarray) -> np.ndarray:
-    return Rotation.from_quat(quat_xyzw).apply(v)
-
-
-@dataclass(frozen=True)
-class TrunkFeedback:
-    """Task-space feedback that keeps the trunk on its planned path, through the stance legs.
-
-    Each step the servo adds ``τ_fb = J[k] (K (p*[k] − p) + D (v*[k] − v))`` to the joint
-    torques, where ``p``, ``v`` are the trunk CoM's measured position and velocity (world)
-    and ``J[k]`` (12, 3) maps a force on the trunk to the stance legs' joint torques that
-    produce it against the ground (each leg weighted by its share of the load; zero for a
-    swing leg). It stands for the balance a person's trunk muscles and a controller supply:
-    without it, a few newtons of horizontal force error over a stride leave the trunk
-    centimetres behind its plan (measured: 56 mm after 1.3 s of a real walk).
-
-    Attributes
-    ----------
-    position_in_world_m, velocity_in_world_m_s : (N, 3) planned trunk CoM path, m and m/s.
-    jacobian_t : (N, 12, 3) the force-to-torque maps, m (N·m per N).
-    stiffness_n_m, damping_n_s_m : (3,) gains per world axis, N/m and N·s/m.
-    """
-
-    position_in_world_m: np.ndarray
-    velocity_in_world_m_s: np.ndarray
-    jacobian_t: np.ndarray
-    stiffness_n_m: np.ndarray
-    damping_n_s_m: np.ndarray
-
-
-@dataclass(frozen=True)
-class BalanceFeedback:
-    """A free biped's balance: a wrench on the body about its CoM, held by the stance legs.
-
-    Each step the servo adds ``τ_fb = W[k] (f, m)`` to the joint torques, with
-
-    - ``f = K_c (c*[k] − c) + D_c (ċ*[k] − ċ)``: the whole-body CoM ``c`` (measured from
-      the links' CoMs and masses) pulled to its plan. With ``K_c = M ω (ω + k_ξ)`` and
-      ``D_c = M (ω + k_ξ)`` horizontally (ω = √(g / z_c)) this is DCM tracking (Englsberger
-      et al. 2015): the divergent component ``ξ = c + ċ / ω`` returns to its plan at the rate
-      ``k_ξ`` by moving the centre of pressure by ``(1 + k_ξ / ω)(ξ − ξ*)`` (see
-      :func:`dcm_gains`).
-    - ``m = K_R e_R + D_R (ω*[k] − ω)``: the trunk's orientation error ``e_R`` (rotation
-      vector from the measured to the planned orientation, world axes) and angular velocity.
-    - ``W[k]`` (12, 6) splits the wrench between the stance feet by load share: a force at
-      each centre of pressure and a couple, held by the legs' spatial Jacobians
-      (:func:`gaitlab.motion.feedforward.walk_feedforward`). The moments end up as ankle
-      torques (the centre of pressure moves) and hip torques (the trunk turns back).
-
-    Attributes
-    ----------
-    com_in_world_m, com_velocity_in_world_m_s : (N, 3) planned whole-body CoM, m, m/s.
-    trunk_quaternion_xyzw : (N, 4) planned trunk orientation; trunk_angular_velocity_rad_s : (N, 3).
-    wrench_jacobian_t : (N, 12, 6) the maps, m and 1.
-    com_stiffness_n_m, com_damping_n_s_m : (3,) per world axis, N/m, N·s/m.
-    orientation_stiffness_nm_rad, orientation_damping_nm_s_rad : (3,) per world axis, N·m/rad, N·m·s/rad.
-    """
-
-    com_in_world_m: np.ndarray
-    com_velocity_in_world_m_s: np.ndarray
-    trunk_quaternion_xyzw: np.ndarray
-    trunk_angular_velocity_rad_s: np.ndarray
-    wrench_jacobian_t: np.ndarray
-    com_stiffness_n_m: np.ndarray
-    com_damping_n_s_m: np.ndarray
-    orientation_stiffness_nm_rad: np.ndarray
-    orientation_damping_nm_s_rad: np.ndarray
-
-    def wrench(self, k: int, com_m, com_velocity_m_s, quaternion_xyzw, angular_velocity_rad_s) -> np.ndarray:
-        """(6,) the feedback wrench (N, N·m) at step ``k`` for a measured state."""
-        force = (self.com_stiffness_n_m * (self.com_in_world_m[k] - com_m)
-                 + self.com_damping_n_s_m * (self.com_velocity_in_world_m_s[k] - com_velocity_m_s))
-        moment = (self.orientation_stiffness_nm_rad * orientation_error_rad(self.trunk_quaternion_xyzw[k],
-                                                                           quaternion_xyzw)
-                  + self.orientation_damping_nm_s_rad * (self.trunk_angular_velocity_rad_s[k] - angular_velocity_rad_s))
-        return np.concatenate([force, moment])
-
-
-def dcm_gains(mass_kg: float, com_height_m: float, rate_per_s: float,
-              gravity_m_s2: float = 9.81) -> tuple[float, float]:
-    """Horizontal CoM stiffness (N/m) and damping (N·s/m) of DCM tracking at ``rate_per_s`` (1/s).
-
-    ``ξ̇ = ω (ξ − p)``; moving the CoP by ``Δp = (1 + k/ω) Δξ`` gives ``Δξ̇ = −k Δξ``; the CoP shift is
-    a horizontal force ``−M ω² Δp`` on the CoM, i.e. ``−M ω (ω + k) Δc − M (ω + k) Δċ``.
-    """
-    omega = math.sqrt(gravity_m_s2 / com_height_m)
-    return mass_kg * omega * (omega + rate_per_s), mass_kg * (omega + rate_per_s)
-
-
-def orientation_error_rad(target_xyzw, measured_xyzw) -> np.ndarray:
-    """(3,) rotation vector (rad, world axes) that turns ``measured`` into ``target`` (both x, y, z, w)."""
-    x1, y1, z1, w1 = target_xyzw
-    x2, y2, z2, w2 = -measured_xyzw[0], -measured_xyzw[1], -measured_xyzw[2], measured_xyzw[3]  # inverse
-    # q = target ⊗ measured⁻¹
-    w = w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2
-    v = np.array([w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2, w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
-                  w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2])
-    if w < 0:
-        v, w = -v, -w
-    sin_half = float(np.linalg.norm(v))
-    if sin_half < 1e-12:
-        return 2.0 * v
-    return v * (2.0 * math.atan2(sin_half, w) / sin_half)
+# Re-exported for the modules that import them from here: the parameters (gaitlab.params), the
+# feedback laws (gaitlab.feedback), the link names (gaitlab.model.geometry) and the profiling parts.
+_REEXPORTS = (BalanceFeedback, TrunkFeedback, dcm_gains, orientation_error_rad, SERVOS, FaultLimits, LEG_LINKS,
+              PROFILE_PARTS)
 
 
 class Simulator:
@@ -357,19 +132,13 @@ class Simulator:
         self.body_links = [link_index[name] for name in BODY_LINKS]
         self.trunk_is_base = link_index["trunk"] == -1
         self._state_links = self.body_links[1:] if self.trunk_is_base else self.body_links
-        self.sphere_names = tuple(sphere_link_name(s, sp.name) for s in SIDES for sp in self.spec.spheres)
+        self.spheres = sphere_sites(self.spec)
+        self.sphere_names = tuple(site.link for site in self.spheres)
         self.sphere_links = [link_index[n] for n in self.sphere_names]
         self.sphere_column = {li: k for k, li in enumerate(self.sphere_links)}
         # Sphere centre offsets in their parent (foot or toe) frames, for post-hoc positions.
-        self._sphere_parent_col, self._sphere_offset = [], []
-        zc = self.spec.sphere_center_z_m
-        for s in SIDES:
-            medial = -1.0 if s == "l" else 1.0
-            for sp in self.spec.spheres:
-                parent = f"{s}_toe_link" if sp.on_toe else f"{s}_foot"
-                self._sphere_parent_col.append(BODY_LINKS.index(parent))
-                self._sphere_offset.append((sp.x_m, medial * sp.medial_m, 0.0 if sp.on_toe else zc))
-        self._sphere_offset = np.array(self._sphere_offset)
+        self._sphere_parent_col = [BODY_LINKS.index(site.parent) for site in self.spheres]
+        self._sphere_offset = np.array([site.offset_m for site in self.spheres])
 
     def _configure(self) -> None:
         c, p = self.client, self.params
@@ -519,8 +288,7 @@ class Simulator:
                 q[ACTUATED_JOINTS.index(f"{s}_hip_pitch")] = -lean
             self.set_posture(q)
             com = self.whole_body_com_in_world_m()
-            feet = [li for li, name in zip(self.sphere_links, self.sphere_names)
-                    if not any(name.endswith(sp.name) and sp.on_toe for sp in self.spec.spheres)]
+            feet = [li for li, site in zip(self.sphere_links, self.spheres) if not site.on_toe]
             centre = np.mean([pb.getLinkState(self.robot, li, computeForwardKinematics=1, physicsClientId=c)[4][0]
                               for li in feet])
             return com[0] - centre
@@ -549,8 +317,8 @@ class Simulator:
     # ------------------------------------------------------------------- loop
     def new_log(self, n_steps: int) -> SimLog:
         side = np.array([n[0] for n in self.sphere_names])
-        switch = np.array([sp.switch for _ in SIDES for sp in self.spec.spheres])
-        on_toe = [sp.on_toe for _ in SIDES for sp in self.spec.spheres]
+        switch = np.array([site.switch for site in self.spheres])
+        on_toe = [site.on_toe for site in self.spheres]
         return SimLog.empty(n_steps, self.params.dt_s, ALL_JOINTS, BODY_LINKS, self.link_mass_kg,
                             self.link_inertia, self.sphere_names, side, switch, self.spec.sphere_radius_m, self.rig,
                             sphere_on_toe=on_toe, gravity_m_s2=self.params.gravity_m_s2)
@@ -681,7 +449,7 @@ class Simulator:
         # The loop's parts; with the profiling hook on, each is called through a timer instead.
         command, step, read_state, check = self._command, pb.stepSimulation, self._read_state, self._check
         if self.profile is not None:
-            command, step, read_state, check, with_feedback = _timed_parts(
+            command, step, read_state, check, with_feedback = timed_parts(
                 self.profile, command=command, step=step, read_state=read_state, fault_check=check,
                 feedback=with_feedback)
         try:
@@ -741,10 +509,9 @@ class Simulator:
 
     def _balance_state_from_log(self, log: SimLog, k: int) -> tuple:
         """(CoM m, CoM velocity m/s, trunk quaternion, trunk angular velocity rad/s) from log row k."""
-        m = self.link_mass_kg
-        total = m.sum()
-        return (m @ log.link_com_position_in_world_m[k] / total, m @ log.link_com_velocity_in_world_m_s[k] / total,
-                log.link_orientation_xyzw[k, 0], log.link_angular_velocity_in_world_rad_s[k, 0])
+        return balance_state(self.link_mass_kg, log.link_com_position_in_world_m[k],
+                             log.link_com_velocity_in_world_m_s[k], log.link_orientation_xyzw[k, 0],
+                             log.link_angular_velocity_in_world_rad_s[k, 0])
 
     def _balance_state(self) -> tuple:
         """The :meth:`_balance_state_from_log` tuple read from PyBullet now."""
@@ -789,7 +556,7 @@ class Simulator:
         c = self.client
         if self.trunk_is_base:
             pos, orn = pb.getBasePositionAndOrientation(self.robot, physicsClientId=c)
-            return np.array(pos) - _quat_rotate(np.array(orn), np.array([0, 0, self.spec.trunk_com_height_m]))
+            return np.array(pos) - Rotation.from_quat(np.array(orn)).apply(np.array([0, 0, self.spec.trunk_com_height_m]))
         return np.array(pb.getLinkState(self.robot, self.link_index["trunk"], computeForwardKinematics=1,
                                         physicsClientId=c)[4])
 
@@ -838,102 +605,15 @@ class Simulator:
 
     def _check(self, log: SimLog, k: int, start_height: float, limits: FaultLimits, over_since: int,
                last_check: int = -1):
-        rows = slice(last_check + 1, k + 1)  # every step since the last check
-        com = log.link_com_position_in_world_m[k, 0]
-        vel = log.link_com_velocity_in_world_m_s[rows]
-        if not (np.all(np.isfinite(log.link_com_position_in_world_m[rows, 0])) and np.all(np.isfinite(vel))
-                and np.all(np.isfinite(log.q_rad[rows]))):
-            return ("diverged", "non-finite state (NaN/inf) from the solver"), over_since
-        speed = float(np.max(np.linalg.norm(vel, axis=2)))
-        if speed > limits.max_speed_m_s:
-            return ("diverged", f"a link moves at {speed:.1f} m/s (limit {limits.max_speed_m_s} m/s)"), over_since
-        height = com[2] - self.spec.trunk_com_height_m
-        if height < limits.fall_height_fraction * start_height:
-            return ("fell", f"trunk origin at {height:.3f} m, below {limits.fall_height_fraction:.0%} of its "
-                            f"start height {start_height:.3f} m"), over_since
-        if not self.rig:
-            x, y, z, w = log.link_orientation_xyzw[k, 0]
-            cos_tilt = 1 - 2 * (x * x + y * y)  # z-axis of the trunk against the world's
-            tilt = math.degrees(math.acos(max(-1.0, min(1.0, cos_tilt))))
-            if tilt > limits.fall_tilt_deg:
-                return ("fell", f"trunk tilted {tilt:.1f} deg (limit {limits.fall_tilt_deg} deg)"), over_since
-        if self._min_contact_distance_m < -limits.max_penetration_m:
-            return ("diverged", f"a sphere is {-self._min_contact_distance_m * 1000:.0f} mm deep in the ground "
-                                f"(limit {limits.max_penetration_m * 1000:.0f} mm)"), over_since
-        err = float(np.max(np.abs(log.q_rad[k, :12] - log.q_target_rad[k])))
-        if err > limits.max_tracking_error_rad:
-            if over_since < 0:
-                over_since = k
-            elif (k - over_since) * self.params.dt_s > limits.tracking_window_s:
-                j = int(np.argmax(np.abs(log.q_rad[k, :12] - log.q_target_rad[k])))
-                return ("tracking_lost", f"{ACTUATED_JOINTS[j]} is {math.degrees(err):.0f} deg from its target "
-                                         f"for over {limits.tracking_window_s * 1000:.0f} ms"), over_since
-        else:
-            over_since = -1
-        return None, over_since
+        """:func:`gaitlab.params.check_faults` for this body and the contacts read since the last check."""
+        return check_faults(log, k, start_height, limits, over_since, last_check,
+                            trunk_com_height_m=self.spec.trunk_com_height_m, free_trunk=not self.rig,
+                            min_contact_distance_m=self._min_contact_distance_m, dt_s=self.params.dt_s)
 
-    def _post_process(self, log: SimLog, chunk: int = 4096) -> None:
-        """Vectorised columns derived after the loop: base link frame, sphere centres, free-sphere points.
-
-        Done in chunks of ``chunk`` rows so long runs need no large temporaries. Rows whose
-        state is not finite (a diverged last step) get NaN.
-        """
-        cols = np.array(self._sphere_parent_col)
-        deepest = -np.inf
-        h = np.array([0.0, 0.0, self.spec.trunk_com_height_m])
-        for a in range(0, log.n_filled, chunk):
-            b = min(a + chunk, log.n_filled)
-            n, s = b - a, len(cols)
-            quats = log.link_orientation_xyzw[a:b]
-            good = np.all(np.isfinite(quats), axis=-1) & (np.linalg.norm(np.nan_to_num(quats), axis=-1) > 0.5)
-            if self.trunk_is_base:
-                frame = np.full((n, 3), np.nan)
-                ok = good[:, 0]
-                frame[ok] = log.link_com_position_in_world_m[a:b, 0][ok] - Rotation.from_quat(quats[ok, 0]).apply(h) \
-                    if ok.any() else frame[ok]
-                log.link_frame_position_in_world_m[a:b, 0] = frame
-            parent_ok = good[:, cols]  # (n, s)
-            offsets = np.broadcast_to(self._sphere_offset, (n, s, 3))
-            centres = np.full((n, s, 3), np.nan)
-            if parent_ok.any():
-                centres[parent_ok] = Rotation.from_quat(quats[:, cols][parent_ok]).apply(offsets[parent_ok])
-            centres += log.link_frame_position_in_world_m[a:b][:, cols]
-            log.sphere_center_in_world_m[a:b] = centres
-            free = log.sphere_normal_force_n[a:b] <= 0
-            contact = log.sphere_contact_position_in_world_m[a:b]
-            contact[free] = centres[free]
-            contact[free, 2] = 0.0  # a free sphere's point: its centre's ground projection
-            depth = self.spec.sphere_radius_m - centres[..., 2]
-            if np.isfinite(depth).any():
-                deepest = max(deepest, float(np.nanmax(depth)))
-        log.meta["max_penetration_m"] = deepest if np.isfinite(deepest) else 0.0
-
-
-#: The parts of :meth:`Simulator.run`'s loop that its profiling hook times (``Simulator.profile``).
-PROFILE_PARTS = ("feedback", "command", "step", "read_state", "fault_check")
-
-
-def _timed_parts(profile: dict, **parts: Callable | None) -> tuple:
-    """The loop's parts (``PROFILE_PARTS`` by name) wrapped to add their wall time (s) to ``profile``.
-
-    Prepares ``profile`` (zeroed parts, ``total``, ``steps``, ``runs``; existing sums kept).
-    A part given as ``None`` (no trunk feedback) stays ``None``. Returns them in the order given.
-    """
-    for key in PROFILE_PARTS + ("total",):
-        profile.setdefault(key, 0.0)
-    profile.setdefault("steps", 0)
-    profile.setdefault("runs", [])
-    clock = time.perf_counter
-
-    def timed(key: str, fn: Callable) -> Callable:
-        def part(*args, **kwargs):
-            t = clock()
-            result = fn(*args, **kwargs)
-            profile[key] += clock() - t
-            return result
-        return part
-
-    return tuple(None if fn is None else timed(key, fn) for key, fn in parts.items())
+    def _post_process(self, log: SimLog) -> None:
+        """The columns derived after the loop (:func:`gaitlab.simlog.derive_sphere_columns`)."""
+        h = np.array([0.0, 0.0, self.spec.trunk_com_height_m]) if self.trunk_is_base else None
+        derive_sphere_columns(log, self._sphere_parent_col, self._sphere_offset, h)
 
 
 def _read_contacts(points, sphere_column: dict, log: SimLog, k: int) -> float:
@@ -977,41 +657,13 @@ def _read_contacts(points, sphere_column: dict, log: SimLog, k: int) -> float:
 
 def forward_kinematics(urdf_path: Path, q_actuated_rad: np.ndarray, *, trunk_origin_in_world_m=(0.0, 0.0, 1.0),
                        links=("l_foot", "r_foot")) -> dict[str, tuple[np.ndarray, np.ndarray]]:
-    """Link frame poses from PyBullet's own kinematics, trunk upright.
+    """Link frame poses of the free model, trunk upright: kept for old callers, the model computes them.
 
-    ``q_actuated_rad`` is (12,) or (M, 12); ``trunk_origin_in_world_m`` (3,) or (M, 3).
-    Returns ``{link: (position_in_world_m (…, 3), orientation_xyzw (…, 4))}`` with the
-    input's leading shape. Used to check the closed-form IK against the URDF.
+    Delegates to :meth:`gaitlab.model.dynamics.BodyModel.link_poses_in_world` (pinocchio on the
+    same URDF); call that instead.
     """
-    q = np.asarray(q_actuated_rad, float)
-    single = q.ndim == 1
-    q = np.atleast_2d(q)
-    origins = np.broadcast_to(np.asarray(trunk_origin_in_world_m, float), (len(q), 3))
-    c = pb.connect(pb.DIRECT)
-    try:
-        robot = pb.loadURDF(str(urdf_path), useFixedBase=True, flags=pb.URDF_USE_INERTIA_FROM_FILE, physicsClientId=c)
-        names, index = {}, {}
-        for i in range(pb.getNumJoints(robot, physicsClientId=c)):
-            info = pb.getJointInfo(robot, i, physicsClientId=c)
-            names[info[1].decode()] = i
-            index[info[12].decode()] = i
-        com_offset = np.array(pb.getDynamicsInfo(robot, -1, physicsClientId=c)[3])  # [3] local inertial position
-        joints = [names[n] for n in ACTUATED_JOINTS]
-        out = {link: (np.empty((len(q), 3)), np.empty((len(q), 4))) for link in links}
-        for m in range(len(q)):
-            pb.resetBasePositionAndOrientation(robot, (origins[m] + com_offset).tolist(), [0, 0, 0, 1],
-                                              physicsClientId=c)
-            for j, v in zip(joints, q[m]):
-                pb.resetJointState(robot, j, float(v), physicsClientId=c)
-            for link in links:
-                st = pb.getLinkState(robot, index[link], computeForwardKinematics=1, physicsClientId=c)
-                out[link][0][m] = st[4]  # [4] link frame position
-                out[link][1][m] = st[5]  # [5] link frame orientation
-        if single:
-            out = {k: (p[0], r[0]) for k, (p, r) in out.items()}
-        return out
-    finally:
-        pb.disconnect(c)
+    from gaitlab.model.dynamics import BodyModel
+    return BodyModel(urdf_path, rig=False).link_poses_in_world(q_actuated_rad, trunk_origin_in_world_m, links)
 
 
 def bare_step_cost_us(urdf_path: Path, spec: BodySpec, n_steps: int = 2000, params: SimParams | None = None,

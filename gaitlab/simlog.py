@@ -15,6 +15,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field, fields
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from gaitlab.errors import InputError
 
@@ -171,9 +172,9 @@ class SimLog:
                 raise InputError(f"SimLog.sphere_on_toe has shape {on_toe.shape}: give one bool per sphere "
                                  f"({len(self.sphere_names)})")
             return on_toe
-        from gaitlab.model.body import DEFAULT_SPHERES, SIDES
-        from gaitlab.model.urdf import sphere_link_name
-        layout = {sphere_link_name(side, sp.name): sp.on_toe for side in SIDES for sp in DEFAULT_SPHERES}
+        from gaitlab.model.body import BodySpec
+        from gaitlab.model.geometry import sphere_sites
+        layout = {site.link: site.on_toe for site in sphere_sites(BodySpec(name="default layout"))}
         unknown = [n for n in self.sphere_names if n not in layout]
         if unknown:
             raise InputError(f"SimLog: sphere {unknown[0]!r} is not in the default layout; set "
@@ -189,3 +190,45 @@ class SimLog:
 
     def joint_index(self, name: str) -> int:
         return self.joint_names.index(name)
+
+
+def derive_sphere_columns(log: SimLog, parent_columns, offsets_m: np.ndarray,
+                          trunk_com_in_trunk_m: np.ndarray | None = None, chunk: int = 4096) -> None:
+    """Columns derived after a run's loop: base link frame, sphere centres, free-sphere points.
+
+    ``parent_columns`` (S,): each sphere's parent link column in the log; ``offsets_m`` (S, 3):
+    its centre in that link's frame (:func:`gaitlab.model.geometry.sphere_sites`), m.
+    ``trunk_com_in_trunk_m`` (3,): given when the trunk's link frame was not read (a free base
+    reports its CoM frame): the frame is then the CoM less this offset. Sets
+    ``meta["max_penetration_m"]``, the deepest sphere bottom below the ground, m. Done in chunks of ``chunk`` rows so long runs need no large temporaries. Rows whose
+    state is not finite (a diverged last step) get NaN.
+    """
+    cols = np.array(parent_columns)
+    deepest = -np.inf
+    h = None if trunk_com_in_trunk_m is None else np.asarray(trunk_com_in_trunk_m, float)
+    for a in range(0, log.n_filled, chunk):
+        b = min(a + chunk, log.n_filled)
+        n, s = b - a, len(cols)
+        quats = log.link_orientation_xyzw[a:b]
+        good = np.all(np.isfinite(quats), axis=-1) & (np.linalg.norm(np.nan_to_num(quats), axis=-1) > 0.5)
+        if h is not None:
+            frame = np.full((n, 3), np.nan)
+            ok = good[:, 0]
+            frame[ok] = log.link_com_position_in_world_m[a:b, 0][ok] - Rotation.from_quat(quats[ok, 0]).apply(h) \
+                if ok.any() else frame[ok]
+            log.link_frame_position_in_world_m[a:b, 0] = frame
+        parent_ok = good[:, cols]  # (n, s)
+        offsets = np.broadcast_to(np.asarray(offsets_m, float), (n, s, 3))
+        centres = np.full((n, s, 3), np.nan)
+        if parent_ok.any():
+            centres[parent_ok] = Rotation.from_quat(quats[:, cols][parent_ok]).apply(offsets[parent_ok])
+        centres += log.link_frame_position_in_world_m[a:b][:, cols]
+        log.sphere_center_in_world_m[a:b] = centres
+        free = log.sphere_normal_force_n[a:b] <= 0
+        contact = log.sphere_contact_position_in_world_m[a:b]
+        contact[free] = centres[free]
+        contact[free, 2] = 0.0  # a free sphere's point: its centre's ground projection
+        depth = log.sphere_radius_m - centres[..., 2]
+        if np.isfinite(depth).any():
+            deepest = max(deepest, float(np.nanmax(depth)))
+    log.meta["max_penetration_m"] = deepest if np.isfinite(deepest) else 0.0

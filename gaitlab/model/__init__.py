@@ -1,13 +1,17 @@
-"""The Wilson body: specification, presets and URDF writer."""
+"""The Wilson body: specification, presets, geometry and URDF writer (pinocchio model: :mod:`gaitlab.model.dynamics`)."""
 
 from gaitlab.model.body import (
     ACTUATED_JOINTS, ALL_JOINTS, LEG_JOINTS, PRESETS, SIDES, SWITCHES, TOE_JOINTS,
     BodySpec, ContactSphere, LegMasses, joint_axis, joint_limits_rad, preset,
 )
-from gaitlab.model.urdf import RIG_JOINTS, RIG_MOUNT_JOINT, sphere_link_name, urdf_text, write_urdf
+from gaitlab.model.geometry import (
+    BODY_LINKS, LEG_LINKS, SoleLandmarks, SphereSite, link_shapes, sole_landmarks, sphere_link_name, sphere_sites,
+)
+from gaitlab.model.urdf import RIG_JOINTS, RIG_MOUNT_JOINT, urdf_text, write_urdf
 
 __all__ = [
     "ACTUATED_JOINTS", "ALL_JOINTS", "LEG_JOINTS", "PRESETS", "SIDES", "SWITCHES", "TOE_JOINTS",
     "BodySpec", "ContactSphere", "LegMasses", "joint_axis", "joint_limits_rad", "preset",
-    "RIG_JOINTS", "RIG_MOUNT_JOINT", "sphere_link_name", "urdf_text", "write_urdf",
+    "BODY_LINKS", "LEG_LINKS", "SoleLandmarks", "SphereSite", "link_shapes", "sole_landmarks", "sphere_link_name",
+    "sphere_sites", "RIG_JOINTS", "RIG_MOUNT_JOINT", "urdf_text", "write_urdf",
 ]

@@ -159,6 +159,38 @@ class BodyModel:
                 out[k, i] = placement.translation + placement.rotation @ offsets[i]
         return out
 
+    def link_poses_in_world(self, q_actuated_rad: np.ndarray, trunk_origin_in_world_m=(0.0, 0.0, 1.0),
+                            links: tuple[str, ...] = ("l_foot", "r_foot")) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+        """Link frame poses, trunk upright: the FK oracle the closed-form IK is checked against.
+
+        ``q_actuated_rad`` (12,) or (M, 12) in ACTUATED_JOINTS order (toes 0) or (…, 14) with the
+        toes; ``trunk_origin_in_world_m`` (3,) or (M, 3), the pelvis centre. Returns
+        ``{link: (position_in_world_m (…, 3), orientation_xyzw (…, 4))}`` with the input's leading
+        shape (a quaternion's sign: w ≥ 0).
+        """
+        from scipy.spatial.transform import Rotation
+        pin = _pin()
+        q = np.asarray(q_actuated_rad, float)
+        single = q.ndim == 1
+        q = np.atleast_2d(q)
+        configurations = self.configuration(q, np.broadcast_to(np.asarray(trunk_origin_in_world_m, float),
+                                                                (len(q), 3)))
+        m, d = self.model, self.data
+        ids = [self._frame_id(link) for link in links]
+        positions = np.empty((len(links), len(q), 3))
+        rotations = np.empty((len(links), len(q), 3, 3))
+        for k, c in enumerate(configurations):
+            pin.framesForwardKinematics(m, d, c)
+            for i, f in enumerate(ids):
+                positions[i, k] = d.oMf[f].translation
+                rotations[i, k] = d.oMf[f].rotation
+        out = {}
+        for i, link in enumerate(links):
+            quat = Rotation.from_matrix(rotations[i]).as_quat()
+            quat[quat[:, 3] < 0] *= -1.0
+            out[link] = (positions[i][0], quat[0]) if single else (positions[i], quat)
+        return out
+
     def _frame_id(self, link: str) -> int:
         if not self.model.existFrame(link):
             raise InputError(f"no link {link!r} in the model")

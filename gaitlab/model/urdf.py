@@ -15,10 +15,13 @@ from __future__ import annotations
 from pathlib import Path
 
 from gaitlab.model.body import LEG_JOINTS, SIDES, BodySpec, joint_axis, joint_limits_rad
+from gaitlab.model.geometry import (
+    CONNECTOR_RADIUS_M, JOINT_CHILD_LINK, SPHERE_MASS_KG, Shape, joint_origins_m, link_coms_m, link_shapes,
+    sphere_link_name, sphere_sites,
+)
 
-#: Mass (kg) of each rig carriage link and of each contact sphere link.
+#: Mass (kg) of each rig carriage link (each contact sphere link: :data:`SPHERE_MASS_KG`).
 RIG_CARRIAGE_MASS_KG = 0.01
-SPHERE_MASS_KG = 0.001
 RIG_JOINTS = ("rig_x", "rig_y", "rig_z")
 RIG_MOUNT_JOINT = "rig_mount"
 
@@ -101,83 +104,58 @@ SPHERE = "0.9 0.2 0.2 1"
 _MATERIALS = {SKIN: "skin", BONE: "joint", FOOT: "foot", SPHERE: "sphere"}
 
 
-def sphere_link_name(side: str, sphere: str) -> str:
-    """Link name of a contact sphere, e.g. ``l_sphere_heel``."""
-    return f"{side}_sphere_{sphere}"
+def _shape_visual(shape: Shape, rgba: str) -> str:
+    return _visual(shape.kind, shape.size_m, shape.centre_m, rgba)
 
 
 def _leg(spec: BodySpec, side: str) -> str:
     legs = spec.legs()[side]
     out = []
-    medial = -1.0 if side == "l" else 1.0  # +medial_m is toward the midline
-    chain_links = {
-        "hip_yaw": f"{side}_hip_yaw_link",
-        "hip_roll": f"{side}_hip_roll_link",
-        "hip_pitch": f"{side}_thigh",
-        "knee": f"{side}_shank",
-        "ankle_pitch": f"{side}_ankle_link",
-        "ankle_roll": f"{side}_foot",
-    }
-    origins = {
-        "hip_yaw": (0.0, spec.hip_y_m(side), 0.0),
-        "hip_roll": (0.0, 0.0, 0.0),
-        "hip_pitch": (0.0, 0.0, 0.0),
-        "knee": (0.0, 0.0, -spec.thigh_length_m),
-        "ankle_pitch": (0.0, 0.0, -spec.shank_length_m),
-        "ankle_roll": (0.0, 0.0, 0.0),
-    }
+    origins = joint_origins_m(spec, side)
+    coms = link_coms_m(spec)
+    shapes = link_shapes(spec)
+    link = {j: f"{side}_{JOINT_CHILD_LINK[j]}" for j in JOINT_CHILD_LINK}
     parent = "trunk"
     for j in LEG_JOINTS:
         lo, hi = joint_limits_rad(j)
-        out.append(_joint(f"{side}_{j}", "revolute", parent, chain_links[j], origins[j],
+        out.append(_joint(f"{side}_{j}", "revolute", parent, link[j], origins[j],
                           joint_axis(side, j), (lo, hi, _EFFORT_NM, _VELOCITY)))
-        parent = chain_links[j]
+        parent = link[j]
 
-    r_small = 0.03
-    out.append(_link(chain_links["hip_yaw"], legs.hip_yaw_link, (0, 0, 0),
-                     _sphere_inertia(legs.hip_yaw_link, r_small),
-                     _visual("sphere", (r_small,), (0, 0, 0), BONE)))
-    out.append(_link(chain_links["hip_roll"], legs.hip_roll_link, (0, 0, 0),
+    r_small = CONNECTOR_RADIUS_M
+    out.append(_link(link["hip_yaw"], legs.hip_yaw_link, coms["hip_yaw_link"],
+                     _sphere_inertia(legs.hip_yaw_link, r_small), _shape_visual(shapes["hip_yaw_link"], BONE)))
+    out.append(_link(link["hip_roll"], legs.hip_roll_link, coms["hip_roll_link"],
                      _sphere_inertia(legs.hip_roll_link, r_small / 2)))
     lt, ls = spec.thigh_length_m, spec.shank_length_m
-    out.append(_link(chain_links["hip_pitch"], legs.thigh, (0, 0, -spec.thigh_com_fraction * lt),
-                     _cylinder_inertia(legs.thigh, spec.thigh_radius_m, lt),
-                     _visual("cylinder", (spec.thigh_radius_m, lt), (0, 0, -lt / 2), SKIN)))
-    out.append(_link(chain_links["knee"], legs.shank, (0, 0, -spec.shank_com_fraction * ls),
-                     _cylinder_inertia(legs.shank, spec.shank_radius_m, ls),
-                     _visual("cylinder", (spec.shank_radius_m, ls), (0, 0, -ls / 2), SKIN)))
-    out.append(_link(chain_links["ankle_pitch"], legs.ankle_link, (0, 0, 0),
-                     _sphere_inertia(legs.ankle_link, r_small),
-                     _visual("sphere", (r_small,), (0, 0, 0), BONE)))
+    out.append(_link(link["hip_pitch"], legs.thigh, coms["thigh"],
+                     _cylinder_inertia(legs.thigh, spec.thigh_radius_m, lt), _shape_visual(shapes["thigh"], SKIN)))
+    out.append(_link(link["knee"], legs.shank, coms["shank"],
+                     _cylinder_inertia(legs.shank, spec.shank_radius_m, ls), _shape_visual(shapes["shank"], SKIN)))
+    out.append(_link(link["ankle_pitch"], legs.ankle_link, coms["ankle_link"],
+                     _sphere_inertia(legs.ankle_link, r_small), _shape_visual(shapes["ankle_link"], BONE)))
     # Foot: a box from the heel to the toe joint, sole at -ankle_height.
     fl, fw, h = spec.foot_length_m, spec.foot_width_m, spec.ankle_height_m
-    foot_centre = (fl / 2 - spec.heel_behind_ankle_m, 0.0, -h / 2)
-    out.append(_link(f"{side}_foot", legs.foot, foot_centre, _box_inertia(legs.foot, fl, fw, h),
-                     _visual("box", (fl, fw, h), foot_centre, FOOT)))
-    zc = spec.sphere_center_z_m
-    toe_origin = (spec.toe_joint_x_m, 0.0, zc)
+    out.append(_link(link["ankle_roll"], legs.foot, coms["foot"], _box_inertia(legs.foot, fl, fw, h),
+                     _shape_visual(shapes["foot"], FOOT)))
     lo, hi = joint_limits_rad("toe")
-    out.append(_joint(f"{side}_toe", "revolute", f"{side}_foot", f"{side}_toe_link", toe_origin,
+    out.append(_joint(f"{side}_toe", "revolute", link["ankle_roll"], link["toe"], origins["toe"],
                       joint_axis(side, "toe"), (lo, hi, _EFFORT_NM, _VELOCITY)))
     tl, r = spec.toe_length_m, spec.sphere_radius_m
-    toe_centre = (tl / 2, 0.0, 0.0)
-    out.append(_link(f"{side}_toe_link", legs.toe, toe_centre, _box_inertia(legs.toe, tl, fw, 2 * r),
-                     _visual("box", (tl, fw, 2 * r), toe_centre, FOOT)))
-    for s in spec.spheres:
-        name = sphere_link_name(side, s.name)
-        parent_link = f"{side}_toe_link" if s.on_toe else f"{side}_foot"
-        xyz = (s.x_m, medial * s.medial_m, 0.0 if s.on_toe else zc)
-        out.append(_joint(f"{name}_fixed", "fixed", parent_link, name, xyz))
-        out.append(_link(name, SPHERE_MASS_KG, (0, 0, 0), _sphere_inertia(SPHERE_MASS_KG, r),
+    out.append(_link(link["toe"], legs.toe, coms["toe_link"], _box_inertia(legs.toe, tl, fw, 2 * r),
+                     _shape_visual(shapes["toe_link"], FOOT)))
+    for site in sphere_sites(spec, side):
+        out.append(_joint(f"{site.link}_fixed", "fixed", site.parent, site.link, site.offset_m))
+        out.append(_link(site.link, SPHERE_MASS_KG, (0, 0, 0), _sphere_inertia(SPHERE_MASS_KG, r),
                          _visual("sphere", (r,), (0, 0, 0), SPHERE), _collision("sphere", (r,), (0, 0, 0))))
     return "".join(out)
 
 
 def _trunk(spec: BodySpec) -> str:
     d, w, lt = spec.trunk_depth_m, spec.hip_width_m, spec.trunk_length_m
-    return _link("trunk", spec.trunk_mass_kg, (0, 0, spec.trunk_com_height_m),
+    return _link("trunk", spec.trunk_mass_kg, link_coms_m(spec)["trunk"],
                  _box_inertia(spec.trunk_mass_kg, d, w, lt),
-                 _visual("box", (d, w, lt), (0, 0, lt / 2), SKIN)
+                 _shape_visual(link_shapes(spec)["trunk"], SKIN)
                  + _visual("cylinder", (0.03, w), (0, 0, 0), BONE).replace('rpy="0 0 0"', 'rpy="1.5707963 0 0"'))
 
 
@@ -210,3 +188,7 @@ def write_urdf(spec: BodySpec, path: Path, rig: bool = False) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(urdf_text(spec, rig))
     return path
+
+
+__all__ = ["RIG_CARRIAGE_MASS_KG", "RIG_JOINTS", "RIG_MOUNT_JOINT", "SPHERE_MASS_KG", "sphere_link_name", "urdf_text",
+           "write_urdf"]

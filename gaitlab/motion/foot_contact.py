@@ -34,6 +34,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from gaitlab.model.body import BodySpec
+from gaitlab.model.geometry import sole_landmarks
 
 #: Pitch (rad) over which the load passes from the heel sphere, or the toe spheres, to the whole sole.
 BLEND_PITCH_RAD = np.radians(2.5)
@@ -81,27 +82,23 @@ def _smoothstep(u: np.ndarray) -> np.ndarray:
 
 
 def sole_geometry(spec: BodySpec) -> dict:
-    """Heel sphere, toe joint, toe spheres and metatarsal line of the foot (ankle frame, m)."""
-    heel = next((s for s in spec.spheres if s.switch == "heel"), None)
-    toe_spheres = [s for s in spec.spheres if s.on_toe]
-    foot_spheres = [s for s in spec.spheres if not s.on_toe]
-    met = [s.x_m for s in spec.spheres if s.switch in ("met1", "met5")]
-    return {
-        "heel_x": heel.x_m if heel is not None else -spec.heel_behind_ankle_m,
-        "met_x": float(np.mean(met)) if met else spec.toe_joint_x_m,
-        "toe_lever_m": float(np.mean([s.x_m for s in toe_spheres])) if toe_spheres else spec.toe_length_m / 2,
-        "n_foot": len(foot_spheres), "n_toe": len(toe_spheres),
-        "center_z": spec.sphere_center_z_m,
-    }
+    """Heel sphere, toe joint, toe spheres and metatarsal line of the foot (ankle frame, m), as a dict.
+
+    The values of :func:`gaitlab.model.geometry.sole_landmarks` under the keys ``heel_x``,
+    ``met_x``, ``toe_lever_m``, ``n_foot``, ``n_toe``, ``center_z``.
+    """
+    g = sole_landmarks(spec)
+    return {"heel_x": g.heel_x_m, "met_x": g.met_x_m, "toe_lever_m": g.toe_lever_m,
+            "n_foot": g.n_foot, "n_toe": g.n_toe, "center_z": g.center_z_m}
 
 
 def loaded_spheres(spec: BodySpec, pitch_rad) -> np.ndarray:
     """(N,) how many contact spheres carry a foot's load at a pitch: 1 heel sphere, all, or the toe's (blended)."""
     pitch = np.atleast_1d(np.asarray(pitch_rad, float))
-    g = sole_geometry(spec)
+    g = sole_landmarks(spec)
     heel_weight = _smoothstep(-pitch / BLEND_PITCH_RAD)
     toe_weight = _smoothstep(pitch / BLEND_PITCH_RAD)
-    return heel_weight + (1.0 - heel_weight - toe_weight) * (g["n_foot"] + g["n_toe"]) + toe_weight * max(g["n_toe"], 1)
+    return heel_weight + (1.0 - heel_weight - toe_weight) * (g.n_foot + g.n_toe) + toe_weight * max(g.n_toe, 1)
 
 
 def stance_foot_offset(spec: BodySpec, pitch_rad, normal_force_n, *, contact_stiffness_n_m: float,
@@ -126,8 +123,8 @@ def stance_foot_offset(spec: BodySpec, pitch_rad, normal_force_n, *, contact_sti
     """
     pitch = np.atleast_1d(np.asarray(pitch_rad, float))
     force = np.clip(np.broadcast_to(np.asarray(normal_force_n, float), pitch.shape), 0.0, None)
-    g = sole_geometry(spec)
-    r, zc = spec.sphere_radius_m, g["center_z"]
+    g = sole_landmarks(spec)
+    r, zc = spec.sphere_radius_m, g.center_z_m
     heel_weight = _smoothstep(-pitch / BLEND_PITCH_RAD)  # 1 on the heel rocker
     toe_weight = _smoothstep(pitch / BLEND_PITCH_RAD)  # 1 on the toe rocker
     spheres = loaded_spheres(spec, pitch) if spheres is None else np.asarray(spheres, float)
@@ -137,15 +134,15 @@ def stance_foot_offset(spec: BodySpec, pitch_rad, normal_force_n, *, contact_sti
     offset[:, 2] = -sink
     toe_rad = np.zeros_like(pitch)
     # heel rocker: the heel sphere rolls without slip
-    heel = np.array([g["heel_x"], 0.0, zc])
+    heel = np.array([g.heel_x_m, 0.0, zc])
     on_heel = pitch < 0
     if on_heel.any():
         p = pitch[on_heel]
         offset[on_heel] += heel + np.column_stack([r * p, 0 * p, 0 * p]) - _mv(_ry(p), heel)
     # toe rocker: the toe bends to phi = min(pitch, F l / k_toe), the toe spheres roll
     on_toe = pitch > 0
-    lever = g["toe_lever_m"]
-    joint = np.array([spec.toe_joint_x_m, 0.0, zc])
+    lever = g.toe_lever_m
+    joint = np.array([g.toe_joint_x_m, 0.0, zc])
     sphere = np.array([lever, 0.0, 0.0])
     if on_toe.any():
         p = pitch[on_toe]
@@ -161,17 +158,17 @@ def stance_foot_offset(spec: BodySpec, pitch_rad, normal_force_n, *, contact_sti
         # holds it all)
         held = toe_stiffness_nm_rad * p / lever
         toe_part = np.clip(np.divide(held, f, out=np.ones_like(f), where=f > 0), 0.0, 1.0)
-        pivot = np.column_stack([g["met_x"] + (spec.toe_joint_x_m - g["met_x"]) * toe_part, 0 * p, zc + 0 * p])
+        pivot = np.column_stack([g.met_x_m + (g.toe_joint_x_m - g.met_x_m) * toe_part, 0 * p, zc + 0 * p])
         over_met = pivot - _mv(_ry(p), pivot)
         loaded = _smoothstep(0.5 + (f - held) / np.maximum(held, 50.0))  # 1 while the toe cannot hold it all
         offset[on_toe] += loaded[:, None] * over_met + (1.0 - loaded[:, None]) * over_toe
         toe_rad[on_toe] = loaded * p + (1.0 - loaded) * phi
     # where the load acts (ground points relative to the foothold's ground point)
     progress = 0.5 if flat_progress is None else np.clip(np.asarray(flat_progress, float), 0.0, 1.0)
-    x_flat = g["heel_x"] + (g["met_x"] - g["heel_x"]) * progress
-    x_heel = g["heel_x"] + r * np.minimum(pitch, 0.0)
+    x_flat = g.heel_x_m + (g.met_x_m - g.heel_x_m) * progress
+    x_heel = g.heel_x_m + r * np.minimum(pitch, 0.0)
     x_foot = np.where(on_heel, heel_weight * x_heel + (1 - heel_weight) * x_flat, x_flat)
-    x_foot = np.where(on_toe, (1 - toe_weight) * x_flat + toe_weight * g["met_x"], x_foot)
+    x_foot = np.where(on_toe, (1 - toe_weight) * x_flat + toe_weight * g.met_x_m, x_foot)
     # the toe link's share: what its spring holds at its spheres, all of it once the toe straightens
     toe_share = np.zeros_like(pitch)
     if on_toe.any():
@@ -179,7 +176,7 @@ def stance_foot_offset(spec: BodySpec, pitch_rad, normal_force_n, *, contact_sti
         f = force[on_toe]
         held = toe_stiffness_nm_rad * toe_rad[on_toe] / lever
         toe_share[on_toe] = np.where(f > 0, np.clip(held / np.where(f > 0, f, 1.0), 0.0, 1.0), 1.0)
-    x_toe = spec.toe_joint_x_m + lever + r * (pitch - toe_rad).clip(min=0.0)
+    x_toe = g.toe_joint_x_m + lever + r * (pitch - toe_rad).clip(min=0.0)
     zero = np.zeros_like(pitch)
     return StanceFoot(
         ankle_offset_m=offset, toe_rad=toe_rad, foot_force_fraction=1.0 - toe_share,

@@ -33,10 +33,9 @@ from scipy.spatial.transform import Rotation
 
 from gaitlab.errors import InputError
 from gaitlab.model.body import LEG_JOINTS, SIDES, BodySpec, joint_axis, joint_limits_rad
-from gaitlab.model.urdf import SPHERE_MASS_KG
+from gaitlab.model.geometry import LEG_LINKS, joint_origins_m, lumped_link_inertials
 
-#: Link frames returned by :func:`leg_link_frames`, in chain order (prefix with ``<side>_``).
-LEG_LINKS = ("hip_yaw_link", "hip_roll_link", "thigh", "shank", "ankle_link", "foot", "toe_link")
+# Link frames returned by :func:`leg_link_frames`: :data:`gaitlab.model.geometry.LEG_LINKS` (chain order).
 
 _BASE_AXIS = ("z", "x", "y", "y", "y", "x")  # base axis of each LEG_JOINTS entry
 _TOL = 1e-12
@@ -109,19 +108,14 @@ def leg_link_frames(spec: BodySpec, side: str, q_leg_rad, position_trunk_in_worl
     q = np.asarray(q_leg_rad, dtype=float)
     p = np.broadcast_to(np.asarray(position_trunk_in_world_m, float), q.shape[:-1] + (3,))
     rot = np.broadcast_to(np.asarray(rotation_trunk_in_world, float), q.shape[:-1] + (3, 3))
-    offsets = {  # joint origin in the parent frame
-        "hip_yaw": (0.0, spec.hip_y_m(side), 0.0), "hip_roll": (0.0, 0.0, 0.0), "hip_pitch": (0.0, 0.0, 0.0),
-        "knee": (0.0, 0.0, -spec.thigh_length_m), "ankle_pitch": (0.0, 0.0, -spec.shank_length_m),
-        "ankle_roll": (0.0, 0.0, 0.0),
-    }
+    offsets = joint_origins_m(spec, side)  # joint origin in the parent frame
     positions, rotations = [], []
     for k, joint in enumerate(LEG_JOINTS):
         p = p + _mv(rot, np.array(offsets[joint]))
         rot = _mm(rot, _rot(joint_axis(side, joint), q[..., k]))
         positions.append(p)
         rotations.append(rot)
-    toe_origin = np.array([spec.toe_joint_x_m, 0.0, spec.sphere_center_z_m])
-    positions.append(p + _mv(rot, toe_origin))
+    positions.append(p + _mv(rot, np.array(offsets["toe"])))
     toe = np.broadcast_to(np.asarray(toe_rad, float), q.shape[:-1])
     rotations.append(_mm(rot, _rot(joint_axis(side, "toe"), toe)))
     return np.stack(positions, axis=-2), np.stack(rotations, axis=-3)
@@ -210,26 +204,6 @@ def check_joint_limits(side: str, q_leg_rad) -> None:
                              f"limits [{np.degrees(lo):.0f}, {np.degrees(hi):.0f}] deg; change the step parameters")
 
 
-def link_masses_and_coms(spec: BodySpec, side: str) -> tuple[np.ndarray, np.ndarray]:
-    """Masses (7,) kg and CoM positions (7, 3) m in each LEG_LINKS frame, as in the URDF.
-
-    The 8 contact spheres (``SPHERE_MASS_KG`` each) are lumped into the foot and toe links.
-    """
-    legs = spec.legs()[side]
-    fl, h = spec.foot_length_m, spec.ankle_height_m
-    masses = [legs.hip_yaw_link, legs.hip_roll_link, legs.thigh, legs.shank, legs.ankle_link, legs.foot, legs.toe]
-    coms = [np.zeros(3), np.zeros(3), np.array([0, 0, -spec.thigh_com_fraction * spec.thigh_length_m]),
-            np.array([0, 0, -spec.shank_com_fraction * spec.shank_length_m]), np.zeros(3),
-            np.array([fl / 2 - spec.heel_behind_ankle_m, 0, -h / 2]), np.array([spec.toe_length_m / 2, 0, 0])]
-    medial = -1.0 if side == "l" else 1.0
-    for s in spec.spheres:
-        k = 6 if s.on_toe else 5
-        xyz = np.array([s.x_m, medial * s.medial_m, 0.0 if s.on_toe else spec.sphere_center_z_m])
-        coms[k] = (masses[k] * coms[k] + SPHERE_MASS_KG * xyz) / (masses[k] + SPHERE_MASS_KG)
-        masses[k] += SPHERE_MASS_KG
-    return np.array(masses), np.array(coms)
-
-
 def whole_body_com_in_world(spec: BodySpec, q_rad, position_trunk_in_world_m, rotation_trunk_in_world,
                             toe_rad=0.0) -> np.ndarray:
     """Whole-body CoM (..., 3) m from the 12 angles (..., 12) in ACTUATED_JOINTS order (rad).
@@ -246,7 +220,7 @@ def whole_body_com_in_world(spec: BodySpec, q_rad, position_trunk_in_world_m, ro
     for k, side in enumerate(SIDES):
         positions, rotations = leg_link_frames(spec, side, q[..., 6 * k:6 * k + 6], p_t, r_t,
                                                toe[..., k] if per_foot else toe)
-        masses, coms = link_masses_and_coms(spec, side)
+        masses, coms = lumped_link_inertials(spec, side)
         world = positions + np.einsum("...lij,lj->...li", rotations, coms)
         total = total + np.einsum("l,...li->...i", masses, world)
         mass += masses.sum()

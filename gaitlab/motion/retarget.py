@@ -60,6 +60,7 @@ from scipy.spatial.transform import Rotation
 
 from gaitlab.errors import InputError
 from gaitlab.model.body import ACTUATED_JOINTS, LEG_JOINTS, SIDES, BodySpec, joint_limits_rad
+from gaitlab.model.geometry import sphere_sites
 from gaitlab.motion.foot_contact import loaded_spheres, stance_foot_offset
 from gaitlab.motion.ik import foot_pose, leg_ik, leg_link_frames
 from gaitlab.motion.stance import load_share, runs, source_stance
@@ -521,13 +522,11 @@ def _swing_corrections(t, stance, ankle_src, rotation_src, ankle_plan, rotation_
 def _lowest_point_m(spec: BodySpec, side: str, q_leg: np.ndarray, trunk: np.ndarray, include_toe: np.ndarray):
     """(N,) lowest sphere bottom of a foot (toe in line with it) with the trunk upright at ``trunk``, m."""
     positions, rotations = leg_link_frames(spec, side, q_leg, trunk, np.eye(3))
-    medial = -1.0 if side == "l" else 1.0
     z_foot, z_toe = [], []
-    for sphere in spec.spheres:
-        link = 6 if sphere.on_toe else 5
-        point = np.array([sphere.x_m, medial * sphere.medial_m, 0.0 if sphere.on_toe else spec.sphere_center_z_m])
-        z = positions[:, link, 2] + _mv(rotations[:, link], point)[:, 2]
-        (z_toe if sphere.on_toe else z_foot).append(z)
+    for site in sphere_sites(spec, side):
+        link = 6 if site.on_toe else 5
+        z = positions[:, link, 2] + _mv(rotations[:, link], np.array(site.offset_m))[:, 2]
+        (z_toe if site.on_toe else z_foot).append(z)
     low = np.min(z_foot, axis=0)
     if z_toe:
         low = np.where(include_toe, np.minimum(low, np.min(z_toe, axis=0)), low)

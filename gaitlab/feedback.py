@@ -1,0 +1,126 @@
+"""The balance feedback the servo adds to its feed-forward: trunk-path tracking and a free biped's DCM balance.
+
+Pure NumPy: the gains and planned paths (:class:`TrunkFeedback`, :class:`BalanceFeedback`),
+the wrench law and its helpers. The simulator (:mod:`gaitlab.sim`) evaluates them each step
+on the state it reads from PyBullet; :func:`gaitlab.motion.feedforward.walk_feedforward`
+builds their Jacobians. Units: m, s, kg, rad, N, N·m.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+@dataclass(frozen=True)
+class TrunkFeedback:
+    """Task-space feedback that keeps the trunk on its planned path, through the stance legs.
+
+    Each step the servo adds ``τ_fb = J[k] (K (p*[k] − p) + D (v*[k] − v))`` to the joint
+    torques, where ``p``, ``v`` are the trunk CoM's measured position and velocity (world)
+    and ``J[k]`` (12, 3) maps a force on the trunk to the stance legs' joint torques that
+    produce it against the ground (each leg weighted by its share of the load; zero for a
+    swing leg). It stands for the balance a person's trunk muscles and a controller supply:
+    without it, a few newtons of horizontal force error over a stride leave the trunk
+    centimetres behind its plan (measured: 56 mm after 1.3 s of a real walk).
+
+    Attributes
+    ----------
+    position_in_world_m, velocity_in_world_m_s : (N, 3) planned trunk CoM path, m and m/s.
+    jacobian_t : (N, 12, 3) the force-to-torque maps, m (N·m per N).
+    stiffness_n_m, damping_n_s_m : (3,) gains per world axis, N/m and N·s/m.
+    """
+
+    position_in_world_m: np.ndarray
+    velocity_in_world_m_s: np.ndarray
+    jacobian_t: np.ndarray
+    stiffness_n_m: np.ndarray
+    damping_n_s_m: np.ndarray
+
+
+@dataclass(frozen=True)
+class BalanceFeedback:
+    """A free biped's balance: a wrench on the body about its CoM, held by the stance legs.
+
+    Each step the servo adds ``τ_fb = W[k] (f, m)`` to the joint torques, with
+
+    - ``f = K_c (c*[k] − c) + D_c (ċ*[k] − ċ)``: the whole-body CoM ``c`` (measured from
+      the links' CoMs and masses) pulled to its plan. With ``K_c = M ω (ω + k_ξ)`` and
+      ``D_c = M (ω + k_ξ)`` horizontally (ω = √(g / z_c)) this is DCM tracking (Englsberger
+      et al. 2015): the divergent component ``ξ = c + ċ / ω`` returns to its plan at the rate
+      ``k_ξ`` by moving the centre of pressure by ``(1 + k_ξ / ω)(ξ − ξ*)`` (see
+      :func:`dcm_gains`).
+    - ``m = K_R e_R + D_R (ω*[k] − ω)``: the trunk's orientation error ``e_R`` (rotation
+      vector from the measured to the planned orientation, world axes) and angular velocity.
+    - ``W[k]`` (12, 6) splits the wrench between the stance feet by load share: a force at
+      each centre of pressure and a couple, held by the legs' spatial Jacobians
+      (:func:`gaitlab.motion.feedforward.walk_feedforward`). The moments end up as ankle
+      torques (the centre of pressure moves) and hip torques (the trunk turns back).
+
+    Attributes
+    ----------
+    com_in_world_m, com_velocity_in_world_m_s : (N, 3) planned whole-body CoM, m, m/s.
+    trunk_quaternion_xyzw : (N, 4) planned trunk orientation; trunk_angular_velocity_rad_s : (N, 3).
+    wrench_jacobian_t : (N, 12, 6) the maps, m and 1.
+    com_stiffness_n_m, com_damping_n_s_m : (3,) per world axis, N/m, N·s/m.
+    orientation_stiffness_nm_rad, orientation_damping_nm_s_rad : (3,) per world axis, N·m/rad, N·m·s/rad.
+    """
+
+    com_in_world_m: np.ndarray
+    com_velocity_in_world_m_s: np.ndarray
+    trunk_quaternion_xyzw: np.ndarray
+    trunk_angular_velocity_rad_s: np.ndarray
+    wrench_jacobian_t: np.ndarray
+    com_stiffness_n_m: np.ndarray
+    com_damping_n_s_m: np.ndarray
+    orientation_stiffness_nm_rad: np.ndarray
+    orientation_damping_nm_s_rad: np.ndarray
+
+    def wrench(self, k: int, com_m, com_velocity_m_s, quaternion_xyzw, angular_velocity_rad_s) -> np.ndarray:
+        """(6,) the feedback wrench (N, N·m) at step ``k`` for a measured state."""
+        force = (self.com_stiffness_n_m * (self.com_in_world_m[k] - com_m)
+                 + self.com_damping_n_s_m * (self.com_velocity_in_world_m_s[k] - com_velocity_m_s))
+        moment = (self.orientation_stiffness_nm_rad * orientation_error_rad(self.trunk_quaternion_xyzw[k],
+                                                                           quaternion_xyzw)
+                  + self.orientation_damping_nm_s_rad * (self.trunk_angular_velocity_rad_s[k] - angular_velocity_rad_s))
+        return np.concatenate([force, moment])
+
+
+def dcm_gains(mass_kg: float, com_height_m: float, rate_per_s: float,
+              gravity_m_s2: float = 9.81) -> tuple[float, float]:
+    """Horizontal CoM stiffness (N/m) and damping (N·s/m) of DCM tracking at ``rate_per_s`` (1/s).
+
+    ``ξ̇ = ω (ξ − p)``; moving the CoP by ``Δp = (1 + k/ω) Δξ`` gives ``Δξ̇ = −k Δξ``; the CoP shift is
+    a horizontal force ``−M ω² Δp`` on the CoM, i.e. ``−M ω (ω + k) Δc − M (ω + k) Δċ``.
+    """
+    omega = math.sqrt(gravity_m_s2 / com_height_m)
+    return mass_kg * omega * (omega + rate_per_s), mass_kg * (omega + rate_per_s)
+
+
+def orientation_error_rad(target_xyzw, measured_xyzw) -> np.ndarray:
+    """(3,) rotation vector (rad, world axes) that turns ``measured`` into ``target`` (both x, y, z, w)."""
+    x1, y1, z1, w1 = target_xyzw
+    x2, y2, z2, w2 = -measured_xyzw[0], -measured_xyzw[1], -measured_xyzw[2], measured_xyzw[3]  # inverse
+    # q = target ⊗ measured⁻¹
+    w = w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2
+    v = np.array([w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2, w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
+                  w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2])
+    if w < 0:
+        v, w = -v, -w
+    sin_half = float(np.linalg.norm(v))
+    if sin_half < 1e-12:
+        return 2.0 * v
+    return v * (2.0 * math.atan2(sin_half, w) / sin_half)
+
+
+def balance_state(link_mass_kg: np.ndarray, com_position_in_world_m: np.ndarray, com_velocity_in_world_m_s: np.ndarray,
+                  trunk_quaternion_xyzw: np.ndarray, trunk_angular_velocity_rad_s: np.ndarray) -> tuple:
+    """What :meth:`BalanceFeedback.wrench` measures: (whole-body CoM m, its velocity m/s, trunk quaternion,
+    trunk angular velocity rad/s) from the links' CoM positions and velocities (L, 3) and masses (L,) kg."""
+    total = link_mass_kg.sum()
+    return (link_mass_kg @ com_position_in_world_m / total, link_mass_kg @ com_velocity_in_world_m_s / total,
+            trunk_quaternion_xyzw, trunk_angular_velocity_rad_s)
+
+
+__all__ = ["BalanceFeedback", "TrunkFeedback", "balance_state", "dcm_gains", "orientation_error_rad"]
