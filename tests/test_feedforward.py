@@ -23,7 +23,8 @@ from gaitlab.model import RIG_JOINTS, preset
 from gaitlab.model.body import ACTUATED_JOINTS, SIDES
 from gaitlab.motion.feedforward import feedforward, standing_feedforward
 from gaitlab.motion.foot_contact import sole_geometry
-from gaitlab.sim import BODY_LINKS, SimParams, Simulator
+from gaitlab.model import BODY_LINKS
+from gaitlab.sim import SimParams, Simulator
 from replays import DT, PARAMS, SPEC, plan_of, rig_model
 
 SOURCES = ["clip", "walk", "synthetic"]

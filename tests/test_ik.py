@@ -1,4 +1,4 @@
-"""Leg FK against PyBullet, IK ∘ FK round trip, reachability errors, whole-body CoM."""
+"""Leg FK and whole-body CoM against the body model (pinocchio on the URDF), IK ∘ FK round trip, reachability."""
 
 from __future__ import annotations
 
@@ -76,68 +76,41 @@ def test_neutral_pose_and_clinical_signs() -> None:
         assert medial_shift == pytest.approx(0.75 * np.sin(0.2), abs=1e-12)
 
 
-def _pybullet_world(fixed: bool = True):
-    pybullet = pytest.importorskip("pybullet")
-    client = pybullet.connect(pybullet.DIRECT)
-    body = pybullet.loadURDF(str(URDF), useFixedBase=fixed, physicsClientId=client)
-    joints, links = {}, {}
-    for j in range(pybullet.getNumJoints(body, physicsClientId=client)):
-        info = pybullet.getJointInfo(body, j, physicsClientId=client)
-        joints[info[1].decode()] = j
-        links[info[12].decode()] = j
-    return pybullet, client, body, joints, links
+@pytest.fixture(scope="module")
+def body_model():
+    from gaitlab.model.dynamics import BodyModel
+    return BodyModel(URDF, rig=False)
 
 
-def test_fk_matches_pybullet() -> None:
-    pybullet, client, body, joints, links = _pybullet_world()
-    try:
-        base_com, base_quat = pybullet.getBasePositionAndOrientation(body, physicsClientId=client)
-        local_inertial = pybullet.getDynamicsInfo(body, -1, physicsClientId=client)[3]
-        r_t = np.array(pybullet.getMatrixFromQuaternion(base_quat)).reshape(3, 3)
-        p_t = np.array(base_com) - r_t @ np.array(local_inertial)  # URDF origin of the trunk
-        rng = np.random.default_rng(3)
-        worst = worst_rot = 0.0
-        for _ in range(20):
-            q = {side: _random_leg_angles(rng, 1)[0] for side in SIDES}
-            toe = rng.uniform(0.0, 1.0)
-            for side in SIDES:
-                for k, joint in enumerate(LEG_JOINTS):
-                    pybullet.resetJointState(body, joints[f"{side}_{joint}"], q[side][k], physicsClientId=client)
-                pybullet.resetJointState(body, joints[f"{side}_toe"], toe, physicsClientId=client)
-            for side in SIDES:
-                positions, rotations = leg_link_frames(SPEC, side, q[side], p_t, r_t, toe)
-                for k, link in enumerate(LEG_LINKS):
-                    state = pybullet.getLinkState(body, links[f"{side}_{link}"], computeForwardKinematics=1,
-                                                  physicsClientId=client)
-                    worst = max(worst, float(np.linalg.norm(np.array(state[4]) - positions[k])))
-                    r_pb = np.array(pybullet.getMatrixFromQuaternion(state[5])).reshape(3, 3)
-                    worst_rot = max(worst_rot, float(np.max(np.abs(r_pb - rotations[k]))))
-        assert worst < 1e-6  # m, link frame origins incl. l_foot / r_foot
-        assert worst_rot < 1e-6
-    finally:
-        pybullet.disconnect(client)
+def test_fk_matches_the_body_model(body_model) -> None:
+    """The planner's hand-written leg FK agrees with pinocchio on the URDF: every link frame, random postures."""
+    from scipy.spatial.transform import Rotation
+
+    rng = np.random.default_rng(3)
+    n = 200
+    q = np.concatenate([_random_leg_angles(rng, n) for _ in SIDES], axis=1)
+    toe = rng.uniform(0.0, 1.0, size=(n, 2))
+    p_t = rng.uniform(-1.0, 1.0, size=(n, 3))
+    links = tuple(f"{s}_{k}" for s in SIDES for k in LEG_LINKS)
+    poses = body_model.link_poses_in_world(np.concatenate([q, toe], axis=1), p_t, links)
+    worst = worst_rot = 0.0
+    for k, side in enumerate(SIDES):
+        positions, rotations = leg_link_frames(SPEC, side, q[:, 6 * k:6 * k + 6], p_t, np.eye(3), toe[:, k])
+        for i, link in enumerate(LEG_LINKS):
+            position, quat = poses[f"{side}_{link}"]
+            worst = max(worst, float(np.max(np.linalg.norm(position - positions[:, i], axis=-1))))
+            worst_rot = max(worst_rot, float(np.max(np.abs(Rotation.from_quat(quat).as_matrix() - rotations[:, i]))))
+    assert worst < 1e-9  # m, link frame origins incl. l_foot / r_foot
+    assert worst_rot < 1e-9
 
 
-def test_whole_body_com_matches_pybullet() -> None:
-    # free base: a fixed base reports mass 0; nothing is stepped, so the body stays put
-    pybullet, client, body, joints, links = _pybullet_world(fixed=False)
-    try:
-        rng = np.random.default_rng(5)
-        q12 = np.concatenate([_random_leg_angles(rng, 1)[0] for _ in SIDES])
-        for k, name in enumerate(f"{s}_{j}" for s in SIDES for j in LEG_JOINTS):
-            pybullet.resetJointState(body, joints[name], q12[k], physicsClientId=client)
-        base_com, base_quat = pybullet.getBasePositionAndOrientation(body, physicsClientId=client)
-        local_inertial = pybullet.getDynamicsInfo(body, -1, physicsClientId=client)[3]
-        r_t = np.array(pybullet.getMatrixFromQuaternion(base_quat)).reshape(3, 3)
-        p_t = np.array(base_com) - r_t @ np.array(local_inertial)
-        total = pybullet.getDynamicsInfo(body, -1, physicsClientId=client)[0] * np.array(base_com)
-        mass = pybullet.getDynamicsInfo(body, -1, physicsClientId=client)[0]
-        for link in links.values():
-            m = pybullet.getDynamicsInfo(body, link, physicsClientId=client)[0]
-            state = pybullet.getLinkState(body, link, computeForwardKinematics=1, physicsClientId=client)
-            total += m * np.array(state[0])
-            mass += m
-        com = whole_body_com_in_world(SPEC, q12, p_t, r_t)
-        assert np.linalg.norm(com - total / mass) < 1e-9  # m
-    finally:
-        pybullet.disconnect(client)
+def test_whole_body_com_matches_the_body_model(body_model) -> None:
+    """The planner's hand-written whole-body CoM (spheres lumped into their links) is pinocchio's to 1e-9 m."""
+    rng = np.random.default_rng(5)
+    n = 200
+    q12 = np.concatenate([_random_leg_angles(rng, n) for _ in SIDES], axis=1)
+    toe = rng.uniform(0.0, 1.0, size=(n, 2))
+    p_t = rng.uniform(-1.0, 1.0, size=(n, 3))
+    com = whole_body_com_in_world(SPEC, q12, p_t, np.eye(3), toe)
+    reference = body_model.com_in_world_m(body_model.configuration(np.concatenate([q12, toe], axis=1), p_t))
+    assert np.max(np.linalg.norm(com - reference, axis=-1)) < 1e-9  # m

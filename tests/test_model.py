@@ -8,7 +8,7 @@ import pytest
 from gaitlab.errors import InputError
 from gaitlab.model import ACTUATED_JOINTS, PRESETS, joint_axis, preset, urdf_text
 from gaitlab.model.urdf import RIG_CARRIAGE_MASS_KG, SPHERE_MASS_KG
-from gaitlab.sim import forward_kinematics
+from gaitlab.model.dynamics import BodyModel
 
 # Appendix (smiData.Solid(i).mass): one leg's seven segments, trunk 80 kg.
 APPENDIX_LEG_KG = 0.711403419 + 3.20589605 + 1.42418451 + 0.229409362 + 0.140240991 + 0.0268915582 + 2.65323746
@@ -64,20 +64,21 @@ def test_wilson_appendix_is_asymmetric_where_the_appendix_is():
     assert masses["l_foot"] == pytest.approx(3.20589605) and masses["l_toe_link"] == pytest.approx(0.711403419)
 
 
-def test_clinical_signs_in_pybullet_kinematics(urdf_dir):
+def test_clinical_signs_in_the_urdf_kinematics(urdf_dir):
     """Same clinical angle on both legs gives mirror-image feet; each sign moves the foot the documented way."""
+    model = BodyModel(urdf_dir / "wilson.urdf", rig=False)
     rng = np.random.default_rng(3)
     for _ in range(5):
         q_leg = rng.uniform(-0.4, 0.4, 6)
         q_leg[3] = abs(q_leg[3])
-        poses = forward_kinematics(urdf_dir / "wilson.urdf", np.concatenate([q_leg, q_leg]))
+        poses = model.link_poses_in_world(np.concatenate([q_leg, q_leg]))
         (pl, _), (pr, _) = poses["l_foot"], poses["r_foot"]
         np.testing.assert_allclose(pr, pl * [1, -1, 1], atol=1e-9)
 
     def ankle(joint, value):
         q = np.zeros(12)
         q[ACTUATED_JOINTS.index(joint)] = value
-        return forward_kinematics(urdf_dir / "wilson.urdf", q)[joint[:2] + "foot"][0]
+        return model.link_poses_in_world(q)[joint[:2] + "foot"][0]
 
     rest = ankle("l_knee", 0.0)
     assert ankle("l_hip_pitch", 0.3)[0] > rest[0] + 0.1  # hip flexion: foot forward
@@ -107,3 +108,60 @@ def test_bad_presets_and_parameters_are_refused():
     with pytest.raises(InputError, match="mass_kg"):
         preset("anthropometric", mass_kg=0.0)
     assert set(PRESETS) == {"wilson", "wilson-appendix", "anthropometric"}
+
+
+def test_sphere_sites_are_where_the_urdf_puts_the_spheres(urdf_dir):
+    """Each site's offset in its parent link is the sphere link's place in the URDF (pinocchio FK, 1e-12 m)."""
+    from scipy.spatial.transform import Rotation
+
+    from gaitlab.model.geometry import sphere_sites
+    spec = preset("wilson")
+    model = BodyModel(urdf_dir / "wilson.urdf", rig=False)
+    sites = sphere_sites(spec)
+    assert len(sites) == 2 * len(spec.spheres)
+    rng = np.random.default_rng(11)
+    q = np.concatenate([rng.uniform(-0.4, 0.4, 12), rng.uniform(0.0, 0.8, 2)])
+    links = tuple(site.link for site in sites) + tuple({site.parent for site in sites})
+    poses = model.link_poses_in_world(q, (0.1, -0.2, 0.9), links)
+    for site in sites:
+        position, quat = poses[site.parent]
+        expected = position + Rotation.from_quat(quat).apply(site.offset_m)
+        np.testing.assert_allclose(poses[site.link][0], expected, atol=1e-12)
+        # medial is toward the midline: a sphere with medial_m > 0 sits nearer y = 0 than its foot's axis
+        sphere = next(s for s in spec.spheres if s.name == site.name)
+        assert site.offset_m[1] * (1 if site.side == "r" else -1) == pytest.approx(sphere.medial_m, abs=1e-15)
+        assert site.radius_m == spec.sphere_radius_m
+
+
+def test_lumped_link_inertials_are_the_urdf_bodies():
+    """Foot and toe masses and CoMs with their spheres lumped in equal pinocchio's merged bodies (1e-12)."""
+    from gaitlab.model.geometry import lumped_link_inertials
+    import tempfile
+    from pathlib import Path
+
+    from gaitlab.model import write_urdf
+    spec = preset("wilson-appendix")
+    with tempfile.TemporaryDirectory() as tmp:
+        path = write_urdf(spec, Path(tmp) / "wilson-appendix.urdf")
+        model = BodyModel(path, rig=False)
+        names = list(model.model.names)
+        for side in ("l", "r"):
+            masses, coms = lumped_link_inertials(spec, side)
+            for k, joint in ((5, f"{side}_ankle_roll"), (6, f"{side}_toe"), (2, f"{side}_hip_pitch")):
+                inertia = model.model.inertias[names.index(joint)]
+                assert inertia.mass == pytest.approx(masses[k], abs=1e-12)
+                np.testing.assert_allclose(inertia.lever, coms[k], atol=1e-12)
+    assert lumped_link_inertials(spec, "r")[0][5] == pytest.approx(10.0 + 5 * SPHERE_MASS_KG, abs=1e-12)
+
+
+def test_sole_landmarks_of_the_default_foot():
+    from gaitlab.model.geometry import sole_landmarks
+    spec = preset("wilson")
+    g = sole_landmarks(spec)
+    assert g.heel_x_m == pytest.approx(-0.040)  # the heel switch sphere
+    assert g.met_x_m == pytest.approx((0.105 + 0.095) / 2)  # the metatarsal switches' mean
+    assert g.toe_joint_x_m == pytest.approx(spec.foot_length_m - spec.heel_behind_ankle_m)
+    assert g.tip_x_m == pytest.approx(g.toe_joint_x_m + spec.toe_length_m)
+    assert g.toe_lever_m == pytest.approx((0.035 + 0.035 + 0.030) / 3)
+    assert g.center_z_m == pytest.approx(-(spec.ankle_height_m - spec.sphere_radius_m))
+    assert (g.n_foot, g.n_toe) == (5, 3)
