@@ -1,0 +1,127 @@
+"""What a retarget produces and how it is tuned: :class:`ReplayPlan`, :class:`RetargetParams` and the
+retarget's fixed constants (see :mod:`gaitlab.motion.retarget` for the method). Units: m, s, rad."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from gaitlab.errors import InputError
+
+#: Zero-phase low-pass of the planned vertical load that shapes the loaded feet, Hz.
+LOAD_LOWPASS_HZ = 8.0
+
+#: Time over which a stance foot leaves flat at heel-off, s.
+FLAT_FADE_S = 0.05
+#: Fastest a landed foot rolls from its heel to flat, deg/s (a person: ≈ 300°/s; the forefoot meets the
+#: ground at rest; the clip's own foot flattens faster, in one or two of its 1/30 s frames).
+MAX_ROLL_RATE_DEG_S = 300.0
+
+#: Time over which a stance foot's sink follows its load spreading over the sole, s.
+SINK_SMOOTHING_S = 0.03
+
+#: Passes of steps 3–6 (loads, feet, trunk path, legs, CoM).
+OUTER_PASSES = 3
+
+#: Joints an exoskeleton frame locks in the sagittal retarget.
+SAGITTAL_LOCKS = ("hip_roll", "hip_yaw", "ankle_roll")
+
+
+@dataclass(frozen=True)
+class RetargetParams:
+    """Parameters of :func:`retarget` (see its module docstring for what each does).
+
+    Attributes
+    ----------
+    flat_below_deg : a stance foot is flat from the first to the last sample within this of flat, deg.
+    acceleration_weight_deg_per_m_s2 : joint deviation (deg) that 1 m/s² of trunk acceleration
+        costs as much as (larger: smoother trunk, angles farther from the source).
+    balance_weight_deg_per_m_s2 : joint deviation (deg) that 1 m/s² of unbalanced horizontal CoM
+        acceleration (``c̈ − ω² (c − p)``, what the rig would have to supply) costs as much as.
+    reach_margin_m : how far short of full extension a leg stays, m.
+    soft_reach_m : the hip–ankle distance saturates smoothly over this band below its limit, m.
+    swing_blend_s : length of the velocity-matching blends at each end of a swing, s.
+    swing_clearance_m : swing-foot clearance in mid-swing, m.
+    touchdown_speed_m_s : the clearance profile's vertical speed at touch-down, m/s.
+    approach_s : duration of the clearance profile's final descent (and first rise), s.
+    iterations : Gauss–Newton iterations of the trunk path.
+    contact_stiffness_n_m, toe_stiffness_nm_rad : the simulator's sphere and toe springs.
+    gravity_m_s2 : g, m/s².
+    """
+
+    flat_below_deg: float = 2.5
+    acceleration_weight_deg_per_m_s2: float = 3.6
+    balance_weight_deg_per_m_s2: float = 3.6
+    reach_margin_m: float = 0.0005
+    soft_reach_m: float = 0.004
+    swing_blend_s: float = 0.1
+    swing_clearance_m: float = 0.01
+    touchdown_speed_m_s: float = 0.05
+    approach_s: float = 0.06
+    iterations: int = 5
+    contact_stiffness_n_m: float = 2.0e5
+    toe_stiffness_nm_rad: float = 0.6 * 180.0 / math.pi
+    gravity_m_s2: float = 9.81
+
+    def __post_init__(self) -> None:
+        for name in ("acceleration_weight_deg_per_m_s2", "soft_reach_m", "swing_blend_s", "approach_s",
+                     "contact_stiffness_n_m", "gravity_m_s2"):
+            if not (math.isfinite(getattr(self, name)) and getattr(self, name) > 0):
+                raise InputError(f"retarget: {name} must be a positive number, got {getattr(self, name)!r}")
+        for name in ("flat_below_deg", "reach_margin_m", "swing_clearance_m", "touchdown_speed_m_s",
+                     "toe_stiffness_nm_rad", "balance_weight_deg_per_m_s2"):
+            if not (math.isfinite(getattr(self, name)) and getattr(self, name) >= 0):
+                raise InputError(f"retarget: {name} must be a non-negative number, got {getattr(self, name)!r}")
+        if not (isinstance(self.iterations, int) and self.iterations >= 1):
+            raise InputError(f"retarget: iterations must be a positive integer, got {self.iterations!r}")
+
+
+@dataclass(frozen=True)
+class ReplayPlan:
+    """A replay Wilson can do on the rig: joint targets, the trunk path and the contacts they imply.
+
+    Attributes
+    ----------
+    time_s : (N,) s from 0, uniform step ``dt_s``.
+    q_rad : (N, 12) joint angles, rad (ACTUATED_JOINTS order).
+    toe_rad : (N, 2) planned passive toe angles [left, right], rad.
+    trunk_position_in_world_m : (N, 3) trunk frame origin (pelvis centre), trunk upright, m.
+    stance : (N, 2) bool stance masks; load_share : (N, 2) share of the body's load per foot.
+    heading_rad, pitch_rad : (N, 2) planned foot heading and pitch (stance), rad.
+    foothold_in_world_m : (N, 2, 3) the stance foot's foothold (its flat ankle's ground point), m.
+    flat_progress : (N, 2) 0–1 progress of each stance's flat phase (CoP heel → metatarsals).
+    source_q_rad : (N, 12) the source angles the plan was made from.
+    report : what was done and how far it moved the angles (JSON-ready).
+    """
+
+    dt_s: float
+    time_s: np.ndarray
+    q_rad: np.ndarray
+    toe_rad: np.ndarray
+    trunk_position_in_world_m: np.ndarray
+    stance: np.ndarray
+    load_share: np.ndarray
+    heading_rad: np.ndarray
+    pitch_rad: np.ndarray
+    foothold_in_world_m: np.ndarray
+    flat_progress: np.ndarray
+    source_q_rad: np.ndarray
+    report: dict = field(default_factory=dict)
+
+    @property
+    def qd_rad_s(self) -> np.ndarray:
+        return np.gradient(self.q_rad, self.dt_s, axis=0)
+
+    def window(self, start: int, stop: int) -> "ReplayPlan":
+        """The plan's samples ``[start, stop)``, times from 0 (e.g. a looped trial planned with a
+        cycle of margin at each end, then cut to the cycles simulated)."""
+        cut = {name: getattr(self, name)[start:stop] for name in (
+            "q_rad", "toe_rad", "trunk_position_in_world_m", "stance", "load_share", "heading_rad",
+            "pitch_rad", "foothold_in_world_m", "flat_progress", "source_q_rad")}
+        return ReplayPlan(dt_s=self.dt_s, time_s=np.arange(stop - start) * self.dt_s, report=self.report, **cut)
+
+
+__all__ = ["FLAT_FADE_S", "LOAD_LOWPASS_HZ", "MAX_ROLL_RATE_DEG_S", "OUTER_PASSES", "ReplayPlan", "RetargetParams",
+           "SAGITTAL_LOCKS", "SINK_SMOOTHING_S"]
