@@ -86,7 +86,7 @@ def initial_footholds(stances, stance_id, share, flat_ankle, n, dt_s, g):
     return footholds, trunk
 
 
-def balance_rows(n, n_var, dt_s, index, stance_id, balance, weight, flight, sagittal):
+def balance_residual_rows(n, n_var, dt_s, index, stance_id, balance, weight, flight, sagittal):
     """Linear rows of the balance residual ``c̈ − ω² (c − p)`` (x, y) in the trunk path and the footholds.
 
     ``c = trunk + com_offset`` (the CoM's offset from the trunk frame, from the last pass),
@@ -149,8 +149,9 @@ def solve_trunk(legs: ReachLimitedLegs, q_ref, stance_id, stances, footholds, of
     if balance is not None and params.balance_weight_deg_per_m_s2 > 0:
         anchor_side, anchor_j = anchor
         balance = {**balance, "footholds": {s: {0: footholds[s][0]} if s == anchor_side else {} for s in SIDES}}
-        balance_rows, balance_const = balance_rows(n, n_var, dt_s, index, stance_id, balance,
-                                                    math.radians(params.balance_weight_deg_per_m_s2), flight, sagittal)
+        balance_rows, balance_const = balance_residual_rows(n, n_var, dt_s, index, stance_id, balance,
+                                                             math.radians(params.balance_weight_deg_per_m_s2), flight,
+                                                             sagittal)
     for _ in range(params.iterations):
         rows, cols, vals, rhs = [], [], [], []
         r0 = 0
@@ -208,4 +209,4 @@ def solve_trunk(legs: ReachLimitedLegs, q_ref, stance_id, stances, footholds, of
     return trunk, footholds
 
 
-__all__ = ["ReachLimitedLegs", "balance_rows", "initial_footholds", "solve_trunk"]
+__all__ = ["ReachLimitedLegs", "balance_residual_rows", "initial_footholds", "solve_trunk"]
