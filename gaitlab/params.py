@@ -177,4 +177,36 @@ def check_faults(log, k: int, start_height: float, limits: FaultLimits, over_sin
     return None, over_since
 
 
-__all__ = ["FaultLimits", "SERVOS", "SimParams", "check_faults", "torque_limits_nm"]
+def check_servo_stability(params: SimParams, joint_inertia_kg_m2: np.ndarray, kp_nm_rad: np.ndarray,
+                          kd_nm_s_rad: np.ndarray) -> None:
+    """Refuse impedance gains that the explicit 1 ms servo cannot integrate stably.
+
+    Explicit damping and stiffness are stable while every mode of ``M⁻¹ Kd`` satisfies
+    ``λ dt < 1`` and of ``M⁻¹ Kp`` satisfies ``λ dt² < 1`` (half the textbook bound of 2 and
+    4), ``M`` the joint-space inertia of the legs in the neutral posture (the swing leg's,
+    the lightest they have; a stance foot on the ground only adds inertia).
+    ``joint_inertia_kg_m2`` (12, 12); ``kp_nm_rad``, ``kd_nm_s_rad`` (12,) per actuated joint.
+    Raises InputError naming the worst joint's gain and the bound that would be stable.
+    """
+    p = params
+    inverse = np.linalg.inv(joint_inertia_kg_m2)
+
+    def rate(gains: np.ndarray, power: int) -> float:
+        return float(np.max(np.real(np.linalg.eigvals(inverse @ np.diag(gains))))) * p.dt_s ** power
+
+    for name, gains, power in (("kd_nm_s_rad", np.asarray(kd_nm_s_rad, float), 1), ("kp_nm_rad", np.asarray(kp_nm_rad, float), 2)):
+        if rate(gains, power) < 1.0:
+            continue
+        worst = int(np.argmax(np.diag(inverse) * gains))
+        # the stable bound of that joint's gain, the others as given (the legs' joints are coupled)
+        low, high = 0.0, float(gains[worst])
+        for _ in range(40):
+            trial = gains.copy()
+            trial[LEG_JOINTS.index(LEG_JOINTS[worst % 6])::6] = 0.5 * (low + high)
+            low, high = (0.5 * (low + high), high) if rate(trial, power) < 1.0 else (low, 0.5 * (low + high))
+        raise InputError(f"servo gain {name} for {LEG_JOINTS[worst % 6]} ({gains[worst]:g}) is too high for "
+                         f"dt = {p.dt_s * 1e3:g} ms: explicit integration is unstable (lower it below "
+                         f"{low:.3g}, the others as they are)")
+
+
+__all__ = ["FaultLimits", "SERVOS", "SimParams", "check_faults", "check_servo_stability", "torque_limits_nm"]

@@ -55,9 +55,9 @@ from scipy.spatial.transform import Rotation
 
 from gaitlab.errors import InputError
 from gaitlab.feedback import BalanceFeedback, TrunkFeedback, balance_state, dcm_gains, orientation_error_rad
-from gaitlab.model import ACTUATED_JOINTS, ALL_JOINTS, LEG_JOINTS, RIG_JOINTS, RIG_MOUNT_JOINT, SIDES, TOE_JOINTS, BodySpec
-from gaitlab.model.geometry import BODY_LINKS, LEG_LINKS, SPHERE_MASS_KG, sphere_sites
-from gaitlab.params import SERVOS, FaultLimits, SimParams, check_faults, torque_limits_nm
+from gaitlab.model import ACTUATED_JOINTS, ALL_JOINTS, RIG_JOINTS, RIG_MOUNT_JOINT, SIDES, TOE_JOINTS, BodySpec
+from gaitlab.model.geometry import BODY_LINKS, LEG_LINKS, SPHERE_MASS_KG, link_coms_m, sphere_sites
+from gaitlab.params import SERVOS, FaultLimits, SimParams, check_faults, check_servo_stability, torque_limits_nm
 from gaitlab.profiling import PROFILE_PARTS, timed_parts
 from gaitlab.simlog import SimLog, derive_sphere_columns
 
@@ -94,6 +94,7 @@ class Simulator:
             self.profile = profile
         self.spec = spec
         self.rig = rig
+        self._trunk_com_offset = np.array(link_coms_m(spec)["trunk"])  # the trunk CoM in the trunk frame, m
         self.params = params or SimParams()
         urdf_path = Path(urdf_path)
         if not urdf_path.is_file():
@@ -132,13 +133,13 @@ class Simulator:
         self.body_links = [link_index[name] for name in BODY_LINKS]
         self.trunk_is_base = link_index["trunk"] == -1
         self._state_links = self.body_links[1:] if self.trunk_is_base else self.body_links
-        self.spheres = sphere_sites(self.spec)
-        self.sphere_names = tuple(site.link for site in self.spheres)
+        self.sphere_sites = sphere_sites(self.spec)
+        self.sphere_names = tuple(site.link for site in self.sphere_sites)
         self.sphere_links = [link_index[n] for n in self.sphere_names]
         self.sphere_column = {li: k for k, li in enumerate(self.sphere_links)}
         # Sphere centre offsets in their parent (foot or toe) frames, for post-hoc positions.
-        self._sphere_parent_col = [BODY_LINKS.index(site.parent) for site in self.spheres]
-        self._sphere_offset = np.array([site.offset_m for site in self.spheres])
+        self._sphere_parent_col = [BODY_LINKS.index(site.parent) for site in self.sphere_sites]
+        self._sphere_offset = np.array([site.offset_m for site in self.sphere_sites])
 
     def _configure(self) -> None:
         c, p = self.client, self.params
@@ -198,32 +199,8 @@ class Simulator:
         return mass[np.ix_(rows, rows)]
 
     def _check_servo_stability(self) -> None:
-        """Refuse impedance gains that the explicit 1 ms servo cannot integrate stably.
-
-        Explicit damping and stiffness are stable while every mode of ``M⁻¹ Kd`` satisfies
-        ``λ dt < 1`` and of ``M⁻¹ Kp`` satisfies ``λ dt² < 1`` (half the textbook bound of 2 and
-        4), ``M`` the joint-space inertia of the legs in the neutral posture (the swing leg's,
-        the lightest they have; a stance foot on the ground only adds inertia).
-        """
-        p = self.params
-        inverse = np.linalg.inv(self.joint_inertia_kg_m2())
-
-        def rate(gains: np.ndarray, power: int) -> float:
-            return float(np.max(np.real(np.linalg.eigvals(inverse @ np.diag(gains))))) * p.dt_s ** power
-
-        for name, gains, power in (("kd_nm_s_rad", self.kd_nm_s_rad, 1), ("kp_nm_rad", self.kp_nm_rad, 2)):
-            if rate(gains, power) < 1.0:
-                continue
-            worst = int(np.argmax(np.diag(inverse) * gains))
-            # the stable bound of that joint's gain, the others as given (the legs' joints are coupled)
-            low, high = 0.0, float(gains[worst])
-            for _ in range(40):
-                trial = gains.copy()
-                trial[LEG_JOINTS.index(LEG_JOINTS[worst % 6])::6] = 0.5 * (low + high)
-                low, high = (0.5 * (low + high), high) if rate(trial, power) < 1.0 else (low, 0.5 * (low + high))
-            raise InputError(f"servo gain {name} for {LEG_JOINTS[worst % 6]} ({gains[worst]:g}) is too high for "
-                             f"dt = {p.dt_s * 1e3:g} ms: explicit integration is unstable (lower it below "
-                             f"{low:.3g}, the others as they are)")
+        """:func:`gaitlab.params.check_servo_stability` at the joint-space inertia of the neutral posture."""
+        check_servo_stability(self.params, self.joint_inertia_kg_m2(), self.kp_nm_rad, self.kd_nm_s_rad)
 
     def close(self) -> None:
         if self.client is not None and pb.isConnected(self.client):
@@ -288,7 +265,7 @@ class Simulator:
                 q[ACTUATED_JOINTS.index(f"{s}_hip_pitch")] = -lean
             self.set_posture(q)
             com = self.whole_body_com_in_world_m()
-            feet = [li for li, site in zip(self.sphere_links, self.spheres) if not site.on_toe]
+            feet = [li for li, site in zip(self.sphere_links, self.sphere_sites) if not site.on_toe]
             centre = np.mean([pb.getLinkState(self.robot, li, computeForwardKinematics=1, physicsClientId=c)[4][0]
                               for li in feet])
             return com[0] - centre
@@ -310,15 +287,15 @@ class Simulator:
             for name, v in zip(RIG_JOINTS, origin_in_world_m):
                 pb.resetJointState(self.robot, self.joint_index[name], float(v), 0.0, physicsClientId=c)
         else:
-            com = origin_in_world_m + np.array([0.0, 0.0, self.spec.trunk_com_height_m])
+            com = origin_in_world_m + self._trunk_com_offset
             pb.resetBasePositionAndOrientation(self.robot, com.tolist(), [0, 0, 0, 1], physicsClientId=c)
             pb.resetBaseVelocity(self.robot, [0, 0, 0], [0, 0, 0], physicsClientId=c)
 
     # ------------------------------------------------------------------- loop
     def new_log(self, n_steps: int) -> SimLog:
         side = np.array([n[0] for n in self.sphere_names])
-        switch = np.array([site.switch for site in self.spheres])
-        on_toe = [site.on_toe for site in self.spheres]
+        switch = np.array([site.switch for site in self.sphere_sites])
+        on_toe = [site.on_toe for site in self.sphere_sites]
         return SimLog.empty(n_steps, self.params.dt_s, ALL_JOINTS, BODY_LINKS, self.link_mass_kg,
                             self.link_inertia, self.sphere_names, side, switch, self.spec.sphere_radius_m, self.rig,
                             sphere_on_toe=on_toe, gravity_m_s2=self.params.gravity_m_s2)
@@ -556,7 +533,7 @@ class Simulator:
         c = self.client
         if self.trunk_is_base:
             pos, orn = pb.getBasePositionAndOrientation(self.robot, physicsClientId=c)
-            return np.array(pos) - Rotation.from_quat(np.array(orn)).apply(np.array([0, 0, self.spec.trunk_com_height_m]))
+            return np.array(pos) - Rotation.from_quat(np.array(orn)).apply(self._trunk_com_offset)
         return np.array(pb.getLinkState(self.robot, self.link_index["trunk"], computeForwardKinematics=1,
                                         physicsClientId=c)[4])
 
@@ -607,12 +584,12 @@ class Simulator:
                last_check: int = -1):
         """:func:`gaitlab.params.check_faults` for this body and the contacts read since the last check."""
         return check_faults(log, k, start_height, limits, over_since, last_check,
-                            trunk_com_height_m=self.spec.trunk_com_height_m, free_trunk=not self.rig,
+                            trunk_com_height_m=self._trunk_com_offset[2], free_trunk=not self.rig,
                             min_contact_distance_m=self._min_contact_distance_m, dt_s=self.params.dt_s)
 
     def _post_process(self, log: SimLog) -> None:
         """The columns derived after the loop (:func:`gaitlab.simlog.derive_sphere_columns`)."""
-        h = np.array([0.0, 0.0, self.spec.trunk_com_height_m]) if self.trunk_is_base else None
+        h = self._trunk_com_offset if self.trunk_is_base else None
         derive_sphere_columns(log, self._sphere_parent_col, self._sphere_offset, h)
 
 

@@ -30,6 +30,7 @@ import numpy as np
 
 from gaitlab.model.body import SIDES, BodySpec
 from gaitlab.model.dynamics import BodyModel, ContactForce
+from gaitlab.model.geometry import link_coms_m
 from gaitlab.motion.foot_contact import stance_foot_offset
 from gaitlab.motion.retarget import ReplayPlan
 
@@ -160,7 +161,7 @@ def feedforward(plan: ReplayPlan, spec: BodySpec, model: BodyModel, *, contact_s
     for k in range(len(SIDES)):
         leg = slice(6 * k, 6 * k + 6)
         jacobian_t[:, leg, :] = -plan.load_share[:, k, None, None] * np.swapaxes(jac[:, k, :, leg], 1, 2)
-    trunk_com = trunk + np.array([0.0, 0.0, spec.trunk_com_height_m])
+    trunk_com = trunk + np.array(link_coms_m(spec)["trunk"])
     return FeedForward(tau_nm=model.joint_torques(generalized), qd_rad_s=np.gradient(plan.q_rad, dt, axis=0),
                        trunk_velocity_in_world_m_s=trunk_d, com_in_world_m=com, foot_force_in_world_n=forces,
                        cop_in_world_m=cops, rig_force_n=model.base_forces(generalized),
