@@ -24,6 +24,12 @@ Foot pose convention: the pose of the ``<side>_foot`` link frame, whose origin i
 ANKLE CENTRE (where the ankle axes cross). The sole point is ``ankle_height_m`` below it
 along the foot's -z (:func:`sole_from_ankle`). Units: metres, radians. All functions are
 vectorised over leading axes.
+
+The forward kinematics and whole-body CoM here are the walk planner's vectorised fast path;
+their geometry (joint origins, link CoMs, sphere masses) comes from
+:mod:`gaitlab.model.geometry`, and ``tests/test_ik.py`` checks both against the body model
+(:class:`gaitlab.model.dynamics.BodyModel`, pinocchio on the URDF) to 1e-9 m on random
+postures. Checks of a plan's IK use the body model, not these.
 """
 
 from __future__ import annotations
