@@ -177,23 +177,26 @@ def _dispatch(args) -> int:
         return _finish(experiments.stand(duration_s=args.duration, preset_name=args.preset, out=args.out, **subject))
     if args.command == "experiment":
         if args.number == 1:
-            result = experiments.experiment_1(steps=args.steps, step_length_m=args.step_length,
-                                              step_period_s=args.step_period, pattern=args.pattern,
-                                              preset_name=args.preset, out=args.out, **subject)
+            walk = experiments.WalkOptions(steps=args.steps, step_length_m=args.step_length,
+                                           step_period_s=args.step_period, pattern=args.pattern,
+                                           preset_name=args.preset, **subject)
+            result = experiments.experiment_1(options=walk, out=args.out)
         else:
-            replay = dict(trial_path=args.trial, strides=args.strides, duration_s=args.duration,
-                          allow_missing=args.allow_missing, lowpass_hz=args.lowpass,
-                          pelvis_compensation={"auto": None, "on": True, "off": False}[args.pelvis_compensation],
-                          knee_sign=args.knee_sign, keep_constant=args.keep_constant, preset_name=args.preset,
-                          out=args.out, **subject)
-            replay["retarget"] = args.retarget
+            params = None
             if args.servo != "impedance":
                 from gaitlab.sim import SimParams
-                replay["params"] = SimParams(servo=args.servo)
+                params = SimParams(servo=args.servo)
+            replay = experiments.ReplayOptions(
+                trial_path=args.trial, strides=args.strides, duration_s=args.duration,
+                allow_missing=args.allow_missing, lowpass_hz=args.lowpass,
+                pelvis_compensation={"auto": None, "on": True, "off": False}[args.pelvis_compensation],
+                knee_sign=args.knee_sign, keep_constant=args.keep_constant, retarget=args.retarget,
+                preset_name=args.preset, params=params, **subject)
             if args.number == 2:
-                result = experiments.experiment_2(**replay)
+                result = experiments.experiment_2(options=replay, out=args.out)
             else:
-                result = experiments.experiment_3(lock=experiments.parse_lock(args.lock), **replay)
+                result = experiments.experiment_3(lock=experiments.parse_lock(args.lock), options=replay,
+                                                  out=args.out)
         return _finish(result)
     if args.command == "bench":
         from gaitlab import bench

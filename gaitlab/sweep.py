@@ -179,13 +179,13 @@ def run_one(run: dict, run_dir: str) -> dict:
     from gaitlab.sim import SimParams
     root = Path(run_dir)
     try:
-        kwargs = dict(out=root, params=SimParams(**run["params"]),
-                      trial_path=None if run["trial"] == "default" else Path(run["trial"]),
-                      strides=run["strides"], duration_s=run["duration_s"], allow_missing=run["allow_missing"])
+        options = experiments.ReplayOptions(
+            trial_path=None if run["trial"] == "default" else Path(run["trial"]), strides=run["strides"],
+            duration_s=run["duration_s"], allow_missing=run["allow_missing"], params=SimParams(**run["params"]))
         if run["experiment"] == 2:
-            experiments.experiment_2(**kwargs)
+            experiments.experiment_2(options=options, out=root)
         else:
-            experiments.experiment_3(lock=tuple(run["lock"]), **kwargs)
+            experiments.experiment_3(lock=tuple(run["lock"]), options=options, out=root)
     except Exception as exc:  # recorded in the run, reported in the table
         if not (root / METRICS_FILE).is_file():
             root.mkdir(parents=True, exist_ok=True)

@@ -92,11 +92,13 @@ def test_replay_options_reach_the_experiment(monkeypatch, tmp_path, capsys):
                           "--lock", "hip_yaw , ankle_roll", "--preset",
                           "wilson-appendix", "--out", tmp_path / "x"], capsys)
     assert code == 0
-    assert seen["lock"] == ("hip_yaw", "ankle_roll")
-    assert seen["duration_s"] == 2.5 and seen["strides"] is None and seen["lowpass_hz"] == 8.0
-    assert seen["allow_missing"] is True and seen["pelvis_compensation"] is False
-    assert seen["knee_sign"] == "flexion-negative" and seen["keep_constant"] is True
-    assert seen["preset_name"] == "wilson-appendix" and seen["out"] == tmp_path / "x"
+    assert seen["lock"] == ("hip_yaw", "ankle_roll") and seen["out"] == tmp_path / "x"
+    options = seen["options"]  # one frozen ReplayOptions, built by the command
+    assert isinstance(options, experiments.ReplayOptions)
+    assert options.duration_s == 2.5 and options.strides is None and options.lowpass_hz == 8.0
+    assert options.allow_missing is True and options.pelvis_compensation is False
+    assert options.knee_sign == "flexion-negative" and options.keep_constant is True
+    assert options.preset_name == "wilson-appendix" and options.retarget == "stance" and options.params is None
 
 
 @pytest.mark.parametrize("argv, expected", [

@@ -11,6 +11,7 @@ import pytest
 
 from gaitlab import experiments
 from gaitlab.errors import InputError
+from gaitlab.model import ACTUATED_JOINTS
 from gaitlab.output.record import verify_recording
 from reference_clip import clip_contact_timing
 
@@ -81,7 +82,7 @@ def test_locking_the_frontal_and_transverse_joints_steadies_the_cog(runs):
     assert locked["rig"]["moment_rms_nm"][0] > free["rig"]["moment_rms_nm"][0]
     q = runs[1].log.q_target_rad
     for name in ("l_hip_roll", "r_hip_yaw", "l_ankle_roll"):
-        assert np.all(q[:, experiments.ACTUATED_JOINTS.index(name)] == 0.0)
+        assert np.all(q[:, ACTUATED_JOINTS.index(name)] == 0.0)
 
 
 def test_a_looped_clip_repeats_to_its_last_stride(runs):

@@ -1,0 +1,168 @@
+"""Experiments 2 and 3: a human trial's joint angles replayed on the trunk rig (thesis §3.2).
+
+Experiment 2 replays the trial (:mod:`gaitlab.experiments.replay_plan`: loaded, clipped,
+retargeted, with its feed-forward); experiment 3 replays it with joints locked at zero
+and compares it with an experiment-2 baseline run on the same trial
+(:mod:`gaitlab.output.comparison`). Both take a :class:`ReplayOptions`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+from gaitlab.errors import InputError
+from gaitlab.experiments.options import DEFAULT_LOCK, ReplayOptions, options_from
+from gaitlab.experiments.replay_plan import clip_to_limits, load_replay_trial, plan_replay, planned_replay_source
+from gaitlab.experiments.runner import RUNS_ROOT, RunResult, Simulation, execute, urdf_for
+from gaitlab.model import ACTUATED_JOINTS, LEG_JOINTS, preset
+from gaitlab.output.jsonable import to_jsonable
+from gaitlab.output.rundir import RunDir
+from gaitlab.sim import Simulator, TrunkFeedback
+from gaitlab.simlog import SimLog
+
+#: Start of a replay left out of its gait metrics (the first steps after the settled start), s.
+REPLAY_SKIP_S = 0.5
+#: Trial metadata arrays up to this many elements go to config.json (longer ones stay in the trial).
+META_ARRAY_MAX = 16
+
+
+def replay(experiment: str, lock: tuple[str, ...], options: ReplayOptions, *, out=None, runs_root=RUNS_ROOT,
+           run_dir: RunDir | None = None) -> RunResult:
+    """One replay run (``experiment`` names it) with the leg joints ``lock`` held at zero."""
+    params = options.sim_params
+    spec = preset(options.preset_name, options.height_m, options.mass_kg)
+    trial, source = load_replay_trial(options, params.dt_s)
+    urdf = urdf_for(spec, rig=True)
+    # the source's angles are checked (and clipped within CLIP_MARGIN_DEG) before they are planned with
+    source_q, clipped = clip_to_limits(source.angles_rad, source.time_s, trial.source)
+    if clipped:
+        source = replace(source, angles_rad=source_q)
+    planned, margin = planned_replay_source(trial, source, params.dt_s, options.lowpass_hz)
+    plan, ff, model, locked = plan_replay(planned, spec, lock, options.retarget, params, urdf, margin)
+    q = clip_to_limits(plan.q_rad, source.time_s, f"{trial.source} (retargeted)")[0]
+    qd = ff.qd_rad_s.copy()
+    if locked:
+        qd[:, [ACTUATED_JOINTS.index(j) for j in locked]] = 0.0
+    impedance = params.servo == "impedance"
+    feedback = None
+    if impedance and np.any(np.asarray(params.trunk_stiffness_n_m) > 0):
+        feedback = TrunkFeedback(ff.trunk_com_in_world_m, ff.trunk_com_velocity_in_world_m_s,
+                                 ff.trunk_force_jacobian_t, np.asarray(params.trunk_stiffness_n_m, float),
+                                 np.asarray(params.trunk_damping_n_s_m, float))
+    sim_def = Simulation(lambda: Simulator(spec, urdf, rig=True, params=params), q, qd, q[0],
+                         settle_s=options.settle_s, tau_ff_nm=ff.tau_nm if impedance else None,
+                         trunk_feedback=feedback, trunk_start_m=plan.trunk_position_in_world_m[0],
+                         trunk_velocity_start_m_s=ff.trunk_velocity_in_world_m_s[0])
+    time_offset_s = float(trial.meta.get("time_offset_s", 0.0))
+    config = {"trial": _trial_config(options, trial),
+              "retarget": to_jsonable(plan.report.get("params", {}), max_array_size=META_ARRAY_MAX) or None,
+              "servo": params.servo, "locked_joints": locked, "sim": params.to_dict(), "urdf": str(urdf)}
+
+    def replay_metrics(log: SimLog, signals) -> dict:
+        n = log.n_filled
+        plan_force = ff.foot_force_in_world_n[:n, :, 2]
+        sim_force = signals.foot_normal_force_n[:n]
+        trunk = log.link_frame_position_in_world_m[:n, 0]
+        tracking = {
+            "vgrf_correlation_with_plan": [_corr(sim_force[:, i], plan_force[:, i]) for i in range(2)],
+            "trunk_rms_m": np.sqrt(np.mean((trunk - plan.trunk_position_in_world_m[:n]) ** 2, axis=0)).tolist(),
+            "joint_rms_deg": {j: float(np.degrees(np.sqrt(np.mean((log.q_rad[:n, c] - q[:n, c]) ** 2))))
+                              for c, j in enumerate(ACTUATED_JOINTS)},
+            "plan_peak_vertical_force_bw": float(ff.foot_force_in_world_n[:, :, 2].sum(axis=1).max()
+                                                 / (model.body_mass_kg * params.gravity_m_s2)),
+            "plan_rig_force_rms_n": np.sqrt(np.mean(ff.rig_force_n ** 2, axis=0)).tolist(),
+            "feedforward_peak_abs_nm": dict(zip(ACTUATED_JOINTS, np.abs(ff.tau_nm).max(axis=0).tolist())),
+        }
+        return {"trial": {"source": trial.source, "duration_s": source.duration_s, "cyclic": trial.cyclic,
+                          "time_offset_s": time_offset_s,
+                          "pelvis_compensation": trial.meta.get("pelvis_compensation"),
+                          "knee_angle_sign": trial.meta.get("knee_angle_sign"),
+                          "filled_with_zeros": trial.meta.get("filled_with_zeros", []),
+                          "constant_columns_zeroed": trial.meta.get("constant_columns_zeroed", {}),
+                          "warnings": trial.meta.get("warnings", []),
+                          "fraction_clipped_to_joint_limits": clipped},
+                "retarget": to_jsonable({k: v for k, v in plan.report.items() if k != "params"},
+                                        max_array_size=META_ARRAY_MAX),
+                "plan_tracking": tracking,
+                "servo": params.servo, "constraints": {"locked_joints": locked}}
+
+    def columns(log: SimLog) -> dict:
+        log.meta["trial_time_offset_s"] = time_offset_s
+        return {f"plan_normal_force_{s}_n": ff.foot_force_in_world_n[:, k, 2] for k, s in enumerate(("l", "r"))}
+
+    return execute(experiment, spec, sim_def, config, out=out, runs_root=runs_root, extra_metrics=replay_metrics,
+                   run_dir=run_dir, skip_s=REPLAY_SKIP_S, extra_columns=columns, params=params,
+                   trunk_plan_m=plan.trunk_position_in_world_m if feedback is not None else None)
+
+
+def _trial_config(options: ReplayOptions, trial) -> dict:
+    """config.json's ``trial``: the options as given and what the loader applied (from the trial's meta)."""
+    meta = trial.meta
+    return {"source": trial.source, "path": str(options.trial_path) if options.trial_path else None,
+            "strides": options.strides, "duration_s": options.duration_s, "allow_missing": options.allow_missing,
+            "lowpass_hz": options.lowpass_hz, "keep_constant": options.keep_constant,
+            "pelvis_compensation": {
+                "option": "auto" if options.pelvis_compensation is None else options.pelvis_compensation,
+                "applied": meta.get("pelvis_compensation"),
+                "source": meta.get("pelvis_compensation_source"),
+                "note": meta.get("pelvis_compensation_note")},
+            "knee_sign": {"option": "auto" if options.knee_sign is None else options.knee_sign,
+                          "applied": meta.get("knee_angle_sign"),
+                          "source": meta.get("knee_angle_sign_source"),
+                          "note": meta.get("knee_angle_sign_note")},
+            "retarget": options.retarget, "meta": to_jsonable(meta, max_array_size=META_ARRAY_MAX)}
+
+
+def _corr(a: np.ndarray, b: np.ndarray) -> float | None:
+    ok = np.isfinite(a) & np.isfinite(b)
+    if ok.sum() < 3 or np.std(a[ok]) == 0 or np.std(b[ok]) == 0:
+        return None
+    return float(np.corrcoef(a[ok], b[ok])[0, 1])
+
+
+def experiment_2(options: ReplayOptions | None = None, *, out=None, runs_root=RUNS_ROOT,
+                 run_dir: RunDir | None = None, **kwargs) -> RunResult:
+    """Experiment 2: replay the trial's joint angles on the trunk rig (thesis §3.2).
+
+    ``options`` (:class:`ReplayOptions`), or its fields as keywords (``kwargs`` replace them).
+    """
+    return replay("experiment-2", (), options_from(ReplayOptions, options, kwargs), out=out, runs_root=runs_root,
+                  run_dir=run_dir)
+
+
+def experiment_3(lock: tuple[str, ...] = DEFAULT_LOCK, options: ReplayOptions | None = None, *, out=None,
+                 runs_root=RUNS_ROOT, **kwargs) -> RunResult:
+    """Experiment 3: the same replay with ``lock`` held at zero, run with experiment 2 and compared.
+
+    The experiment-2 baseline on the same trial is a complete run directory of its own
+    inside this one (``baseline-experiment-2/``); ``comparison.json``, ``comparison.md``
+    and the overlay figures compare the two metric by metric.
+    """
+    options = options_from(ReplayOptions, options, kwargs)
+    lock = tuple(lock)
+    if not lock or any(j not in LEG_JOINTS for j in lock):
+        raise InputError(f"lock {lock!r}: give joints from {', '.join(LEG_JOINTS)}")
+    load_replay_trial(options, options.sim_params.dt_s)  # bad input fails before any run dir exists
+    run = RunDir.create(runs_root, "experiment-3", out)
+    try:
+        baseline = replay("experiment-2", (), options, out=run.root / "baseline-experiment-2")
+    except BaseException as exc:
+        run.finish("interrupted" if isinstance(exc, KeyboardInterrupt) else "error",
+                   {"experiment": "experiment-3", "error": f"the experiment-2 baseline failed: {exc}"})
+        raise
+    if baseline.status == "interrupted":
+        run.finish("interrupted", {"experiment": "experiment-3", "stopped": {
+            "reason": "interrupted during the experiment-2 baseline", "baseline": str(baseline.run_dir)}})
+        return RunResult(run.root, "interrupted", {"experiment": "experiment-3"}, extra={"baseline": baseline})
+    result = replay("experiment-3", lock, options, run_dir=run)
+    if baseline.log is not None and result.log is not None:
+        from gaitlab.output.comparison import write_comparison
+        write_comparison(result.run_dir, baseline, result, lock)
+    result.extra["baseline"] = baseline
+    return result
+
+
+__all__ = ["REPLAY_SKIP_S", "experiment_2", "experiment_3", "replay"]

@@ -1,0 +1,224 @@
+"""The runner every run goes through: run directory, simulation, analysis, outputs.
+
+:func:`execute` makes a fresh run directory (never overwritten), writes ``config.json``
+first, simulates with a progress bar, then analyses, writes the signals table, the
+``.rrd`` recording, the figures, and ``metrics.json`` last (with its status). A fault
+(fell, diverged, tracking_lost), an interruption (Ctrl-C, SIGTERM) or an error still
+leaves a complete, honest run directory: what was simulated is analysed and recorded,
+and the status says why it stopped. :func:`urdf_for` gives the URDF of a body (the
+committed file or a cached generated one).
+"""
+
+from __future__ import annotations
+
+import signal
+import sys
+import time
+import traceback
+from contextlib import contextmanager
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from gaitlab import __version__
+from gaitlab.analysis.metrics import common_metrics, compute_signals
+from gaitlab.errors import GaitlabError
+from gaitlab.model import BodySpec, preset, write_urdf
+from gaitlab.output import figures
+from gaitlab.output.record import write_recording
+from gaitlab.output.rundir import RunDir
+from gaitlab.output.table import write_signals_table
+from gaitlab.sim import FaultLimits, SimParams, Simulator, TrunkFeedback
+from gaitlab.simlog import SimLog
+
+REPO_ROOT = Path(__file__).resolve().parents[2]
+URDF_DIR = REPO_ROOT / "urdf"
+RUNS_ROOT = Path("runs")
+
+
+@dataclass
+class RunResult:
+    """What a run left behind."""
+
+    run_dir: Path
+    status: str
+    metrics: dict
+    log: SimLog | None = None
+    signals: object | None = None
+    extra: dict = field(default_factory=dict)
+
+
+@dataclass
+class Simulation:
+    """What a run simulates: the simulator factory, the targets, the settling posture."""
+
+    make_simulator: Callable[[], Simulator]
+    q_target_rad: np.ndarray
+    qd_target_rad_s: np.ndarray
+    start_posture_rad: np.ndarray
+    settle_s: float = 1.0
+    clearance_m: float = 0.005
+    trunk_xy_m: tuple = (0.0, 0.0)
+    limits: FaultLimits | None = FaultLimits()
+    tau_ff_nm: np.ndarray | None = None
+    trunk_feedback: TrunkFeedback | None = None
+    #: Planned trunk origin at the first step (m): the body is placed there and held while its
+    #: feet settle under the planned loads, then released with the plan's velocities.
+    trunk_start_m: np.ndarray | None = None
+    trunk_velocity_start_m_s: np.ndarray | None = None
+
+
+
+def urdf_for(spec: BodySpec, rig: bool) -> Path:
+    """The URDF of ``spec``: the committed file for the default preset, else a generated one.
+
+    Generated URDFs go to ``.gaitlab-cache/`` in the working directory (also when gaitlab
+    is installed without its ``urdf/`` folder).
+    """
+    name = "wilson_rig.urdf" if rig else "wilson.urdf"
+    if spec == preset("wilson") and (URDF_DIR / name).is_file():
+        return URDF_DIR / name
+    path = Path(".gaitlab-cache") / f"{spec.name}{'_rig' if rig else ''}.urdf"
+    return write_urdf(spec, path, rig=rig)
+
+
+@contextmanager
+def _sigterm_as_interrupt():
+    """Turn SIGTERM into KeyboardInterrupt for the duration of a run."""
+    def handler(signum, frame):  # noqa: ARG001
+        raise KeyboardInterrupt("SIGTERM")
+    try:
+        previous = signal.signal(signal.SIGTERM, handler)
+    except ValueError:  # not in the main thread
+        previous = None
+    try:
+        yield
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+
+
+def _progress_bar(total: int, label: str):
+    from tqdm import tqdm
+    bar = tqdm(total=total, desc=label, unit="step", unit_scale=True, disable=not sys.stderr.isatty(),
+               leave=False, dynamic_ncols=True)
+    state = {"done": 0}
+
+    def update(done: int) -> None:
+        bar.update(done - state["done"])
+        state["done"] = done
+    return bar, update
+
+
+def _simulate(sim_def: Simulation, label: str) -> tuple[SimLog, dict, dict]:
+    """Spawn, settle, then track the targets; returns (log, outcome, settle info)."""
+    with sim_def.make_simulator() as sim:
+        tau0 = None if sim_def.tau_ff_nm is None else sim_def.tau_ff_nm[0]
+        if sim_def.trunk_start_m is not None:
+            start = np.asarray(sim_def.trunk_start_m, float)
+            height = sim.set_posture(sim_def.start_posture_rad, tuple(start[:2]), trunk_height_m=float(start[2]))
+            sim.hold(sim_def.start_posture_rad, sim_def.settle_s, tau0, hold_trunk=True)
+            sim.set_velocities(sim_def.qd_target_rad_s[0], sim_def.trunk_velocity_start_m_s
+                               if sim_def.trunk_velocity_start_m_s is not None else np.zeros(3))
+        else:
+            height = sim.set_posture(sim_def.start_posture_rad, sim_def.trunk_xy_m, clearance_m=sim_def.clearance_m)
+            sim.hold(sim_def.start_posture_rad, sim_def.settle_s, tau0)
+        bar, update = _progress_bar(len(sim_def.q_target_rad), label)
+        try:
+            log, outcome = sim.run(sim_def.q_target_rad, sim_def.qd_target_rad_s, sim_def.tau_ff_nm,
+                                   trunk_feedback=sim_def.trunk_feedback, limits=sim_def.limits, progress=update)
+        finally:
+            bar.close()
+    return log, outcome, {"spawn_trunk_height_m": height, "settle_s": sim_def.settle_s}
+
+
+def execute(experiment: str, spec: BodySpec, sim_def: Simulation, config: dict, *,
+            out: Path | None = None, runs_root: Path = RUNS_ROOT,
+            extra_metrics: Callable[[SimLog, object], dict] | None = None,
+            extra_states: Callable[[SimLog], dict] | None = None,
+            extra_figures: Callable[[Path, SimLog, object], list] | None = None,
+            run_dir: RunDir | None = None, skip_s: float = 0.0,
+            stride_window_s: tuple[float, float] | None = None,
+            extra_columns: Callable[[SimLog], dict] | None = None, params: SimParams | None = None,
+            trunk_plan_m: np.ndarray | None = None) -> RunResult:
+    """Run one simulation into its own run directory and analyse it.
+
+    ``extra_metrics(log, signals)`` adds experiment-specific keys; ``extra_states(log)``
+    adds state lanes to the recording; ``extra_figures(dir, log, signals)`` more PNGs.
+    ``skip_s`` excludes the run's first seconds from the gait metrics (start transient);
+    ``stride_window_s`` (s from the start) keeps only the strides inside it
+    (:func:`gaitlab.analysis.common_metrics`).
+    """
+    run = run_dir or RunDir.create(runs_root, experiment, out)
+    config = {"experiment": experiment, "gaitlab_version": __version__, "body": asdict(spec), **config}
+    run.write_json("config.json", config)
+    metrics: dict = {"experiment": experiment, "model": {"name": spec.name, "mass_kg": spec.total_mass_kg(), "dof": 14}}
+    status = "error"
+    log = signals = None
+    try:
+        with _sigterm_as_interrupt():
+            t0 = time.perf_counter()
+            log, outcome, settle = _simulate(sim_def, experiment)
+            status = outcome["status"]
+            sim_wall = outcome["wall_s"]
+            metrics["sim"] = {"dt_s": log.dt_s, "steps": log.n_filled, "steps_planned": len(sim_def.q_target_rad),
+                              "wall_s": sim_wall, "realtime_factor": log.n_filled * log.dt_s / max(sim_wall, 1e-9),
+                              **settle, "max_penetration_m": log.meta.get("max_penetration_m")}
+            if status != "ok":
+                metrics["stopped"] = {"reason": outcome["reason"], "step": outcome["step"], "time_s": outcome["time_s"]}
+            if log.n_filled >= 2:
+                t_an = time.perf_counter()
+                signals = compute_signals(log)
+                metrics.update(common_metrics(log, signals, skip_s=skip_s if log.time_s[-1] > 2 * skip_s else 0.0,
+                                              stride_window_s=stride_window_s))
+                metrics["analysis"] = {**signals.params, "skip_s": skip_s,
+                                       "stride_window_s": list(stride_window_s) if stride_window_s else None}
+                if extra_metrics is not None:
+                    metrics.update(extra_metrics(log, signals))
+                metrics["quality"] = _quality(log, signals, params or SimParams(), trunk_plan_m)
+                metrics.setdefault("trial", {"source": config.get("trial_source", experiment),
+                                             "duration_s": len(sim_def.q_target_rad) * log.dt_s})
+                extra = extra_columns(log) if extra_columns is not None else None
+                write_signals_table(run.path("signals.parquet"), log, signals, extra=extra)
+                states = extra_states(log) if extra_states is not None else None
+                write_recording(run.path("recording.rrd"), log, signals, spec, name=f"{experiment} {run.run_id}",
+                                extra_states=states)
+                written = figures.write_standard_figures(run.root, log, signals, spec)
+                if extra_figures is not None:
+                    written += extra_figures(run.root, log, signals)
+                metrics["outputs"] = {"analysis_recording_figures_wall_s": time.perf_counter() - t_an,
+                                      "figures": sorted(Path(p).name for p in written)}
+            metrics["sim"]["total_wall_s"] = time.perf_counter() - t0
+    except KeyboardInterrupt:
+        status = "interrupted"
+        metrics["stopped"] = {"reason": "interrupted while writing the outputs" if log is not None
+                              else "interrupted before the simulation started (spawning or settling)"}
+    except GaitlabError as exc:
+        status = "error"
+        metrics["error"] = str(exc)
+        run.finish(status, metrics)
+        raise
+    except Exception as exc:  # a bug: keep the traceback in the run, then re-raise
+        status = "error"
+        metrics["error"] = f"{type(exc).__name__}: {exc}"
+        metrics["traceback"] = traceback.format_exc()
+        run.finish(status, metrics)
+        raise
+    run.finish(status, metrics)
+    return RunResult(run.root, status, metrics, log, signals)
+
+
+def _quality(log: SimLog, signals, params: SimParams, trunk_plan_m: np.ndarray | None) -> dict:
+    """The run's quality block (:mod:`gaitlab.analysis.quality`), after the start transient."""
+    from gaitlab.analysis.quality import quality
+    from gaitlab.sim import torque_limits_nm
+    n = log.n_filled
+    trunk_error = None
+    if trunk_plan_m is not None:
+        trunk_error = log.link_frame_position_in_world_m[:n, 0] - trunk_plan_m[:n]
+    return quality(dt_s=log.dt_s, torque_nm=log.torque_nm[:n, :12], torque_limit_nm=torque_limits_nm(params),
+                   foot_force_n=signals.foot_normal_force_n[:n], body_mass_kg=log.total_mass_kg,
+                   gravity_m_s2=log.gravity_m_s2, rig_moment_nm=log.rig_moment_nm[:n] if log.rig else None,
+                   trunk_error_m=trunk_error)

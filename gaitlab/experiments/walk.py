@@ -1,0 +1,159 @@
+"""Experiment 1: a walking pattern through the closed-form IK on the free biped (thesis §3.1).
+
+The plan (:func:`gaitlab.motion.walk.plan_walk`), its feed-forward and the stabilizer
+:func:`walk_balance` on the impedance servo (or the stiff position motor), run through
+:func:`gaitlab.experiments.runner.execute` with the walk's metrics
+(:mod:`gaitlab.analysis.walk_metrics`), states and figures. Takes a :class:`WalkOptions`.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from gaitlab.analysis.walk_metrics import walk_metrics
+from gaitlab.experiments.options import WALK_STEP_LENGTH_M, WALK_STEP_PERIOD_S, WalkOptions, options_from
+from gaitlab.experiments.runner import RUNS_ROOT, RunResult, Simulation, execute, urdf_for
+from gaitlab.model import preset
+from gaitlab.sim import SimParams, Simulator
+from gaitlab.simlog import SimLog
+
+#: The walk's stabilizer (:class:`gaitlab.sim.BalanceFeedback`): DCM tracking at this rate, 1/s
+#: (horizontal CoM gains from :func:`gaitlab.sim.dcm_gains`) ...
+BALANCE_DCM_RATE_PER_S = 2.0
+#: ... the CoM height held by the legs' own impedance plus this, N/m and N·s/m (1e4 left the trunk
+#: 1.8 mm low in every double support, so the swing heel met the ground 15–30 ms early) ...
+BALANCE_VERTICAL_STIFFNESS_N_M = 5.0e4
+BALANCE_VERTICAL_DAMPING_N_S_M = 3.0e3
+#: ... and the trunk's orientation (roll, pitch, yaw), N·m/rad and N·m·s/rad.
+BALANCE_ORIENTATION_STIFFNESS_NM_RAD = (1500.0, 1500.0, 300.0)
+BALANCE_ORIENTATION_DAMPING_NM_S_RAD = (150.0, 150.0, 30.0)
+
+
+def walk_balance(plan, ff, body_mass_kg: float, gravity_m_s2: float):
+    """The walk's :class:`gaitlab.sim.BalanceFeedback` (gains above) on the feed-forward's plan."""
+    from gaitlab.sim import BalanceFeedback, dcm_gains
+    n = len(plan.time_s)
+    k_xy, d_xy = dcm_gains(body_mass_kg, float(plan.parameters["com_height_m"]), BALANCE_DCM_RATE_PER_S, gravity_m_s2)
+    return BalanceFeedback(
+        com_in_world_m=ff.com_in_world_m, com_velocity_in_world_m_s=ff.com_velocity_in_world_m_s,
+        trunk_quaternion_xyzw=np.tile(plan.initial_trunk_quaternion_xyzw, (n, 1)),
+        trunk_angular_velocity_rad_s=np.zeros((n, 3)), wrench_jacobian_t=ff.wrench_jacobian_t,
+        com_stiffness_n_m=np.array([k_xy, k_xy, BALANCE_VERTICAL_STIFFNESS_N_M]),
+        com_damping_n_s_m=np.array([d_xy, d_xy, BALANCE_VERTICAL_DAMPING_N_S_M]),
+        orientation_stiffness_nm_rad=np.array(BALANCE_ORIENTATION_STIFFNESS_NM_RAD),
+        orientation_damping_nm_s_rad=np.array(BALANCE_ORIENTATION_DAMPING_NM_S_RAD))
+
+
+def experiment_1(options: WalkOptions | None = None, *, out=None, runs_root=RUNS_ROOT, **kwargs) -> RunResult:
+    """Experiment 1: a walking pattern (preview control or the thesis's 3D-LIPM) through the closed-form
+    IK on the free biped (§3.1).
+
+    ``options`` (:class:`WalkOptions`), or its fields as keywords (``kwargs`` replace them).
+    On the impedance servo (default) the joints get the plan's inverse dynamics under its own
+    contact forces (:func:`gaitlab.motion.feedforward.walk_feedforward`) and the stabilizer
+    :func:`walk_balance` (``balance=False`` leaves it out); the plan's stand phase is the
+    settling (the body starts in the plan's first posture, its feet sunk as planned). On the
+    motor servo (``SimParams(servo="motor")``) the thesis's stiff position motor tracks the
+    angles alone, settling ``settle_s`` first. ``push`` = (time s, duration s, force (3,) N)
+    pushes the trunk (a disturbance for the stabilizer's tests).
+    """
+    from gaitlab.motion.walk import plan_walk, steady_stride_window_s
+    options = options_from(WalkOptions, options, kwargs)
+    params, pattern, push, balance = options.sim_params, options.pattern, options.push, options.balance
+    spec = preset(options.preset_name, options.height_m, options.mass_kg)
+    step_length_m = WALK_STEP_LENGTH_M if options.step_length_m is None else options.step_length_m
+    step_period_s = WALK_STEP_PERIOD_S if options.step_period_s is None else options.step_period_s
+    walk_options = dict(pattern=pattern, steps=options.steps, dt_s=params.dt_s, step_length_m=step_length_m,
+                        step_period_s=step_period_s, contact_stiffness_n_m=params.contact_stiffness_n_m,
+                        toe_stiffness_nm_rad=params.toe_stiffness_nm_rad)
+    plan = plan_walk(spec, **walk_options)
+    urdf = urdf_for(spec, rig=False)
+    ff = None
+    make = lambda: Simulator(spec, urdf, rig=False, params=params)  # noqa: E731
+    if push is not None:
+        make = lambda: PushedSimulator(spec, urdf, rig=False, params=params, push=push)  # noqa: E731
+    if params.servo == "impedance":
+        from gaitlab.model.dynamics import BodyModel
+        from gaitlab.motion.feedforward import walk_feedforward
+        model = BodyModel(urdf, rig=False)
+        ff = walk_feedforward(plan, model, gravity_m_s2=params.gravity_m_s2)
+        # the limbs' angular momentum: the CoM pattern moved so the multibody ZMP follows the planner's
+        plan = plan_walk(spec, zmp_correction_m=ff.multibody_zmp_shift_m, **walk_options)
+        ff = walk_feedforward(plan, model, gravity_m_s2=params.gravity_m_s2)
+        feedback = walk_balance(plan, ff, model.body_mass_kg, params.gravity_m_s2) if balance else None
+        sim_def = Simulation(make, plan.q_rad, plan.qd_rad_s, plan.q_rad[0], settle_s=0.0, tau_ff_nm=ff.tau_nm,
+                             trunk_feedback=feedback, trunk_start_m=plan.trunk_position_in_world_m[0],
+                             trunk_velocity_start_m_s=np.zeros(3))
+    else:
+        sim_def = Simulation(make, plan.q_rad, plan.qd_rad_s, plan.q_rad[0], settle_s=options.settle_s,
+                             clearance_m=0.0, trunk_xy_m=tuple(plan.initial_trunk_position_in_world_m[:2]))
+    config = {"pattern": pattern, "plan": plan.parameters, "sim": params.to_dict(), "urdf": str(urdf),
+              "balance": _balance_config(plan, params, spec.total_mass_kg()) if ff is not None and balance else None,
+              "push": None if push is None else {"time_s": push[0], "duration_s": push[1],
+                                                 "force_n": list(map(float, push[2]))}}
+    result = execute("experiment-1", spec, sim_def, config, out=out, runs_root=runs_root,
+                   extra_metrics=lambda log, signals: walk_metrics(spec, plan, urdf, log, signals, ff),
+                   extra_states=lambda log: _plan_states(plan, log.n_filled),
+                   extra_figures=lambda folder, log, signals: _walk_figures(folder, plan, log, signals, ff),
+                   stride_window_s=steady_stride_window_s(plan), params=params)  # launch and stop strides left out
+    result.extra.update(plan=plan, plan_com=plan.com_plan_in_world_m, feedforward=ff)
+    return result
+
+
+def _balance_config(plan, params: SimParams, body_mass_kg: float) -> dict:
+    from gaitlab.sim import dcm_gains
+    k_xy, d_xy = dcm_gains(body_mass_kg, float(plan.parameters["com_height_m"]), BALANCE_DCM_RATE_PER_S,
+                           params.gravity_m_s2)
+    return {"method": "DCM tracking + trunk orientation PD, a wrench about the CoM through the stance legs' "
+                      "spatial Jacobians at their CoPs, split by load share",
+            "dcm_rate_per_s": BALANCE_DCM_RATE_PER_S,
+            "com_stiffness_xy_n_m": k_xy, "com_damping_xy_n_s_m": d_xy, "vertical_stiffness_n_m": BALANCE_VERTICAL_STIFFNESS_N_M,
+            "vertical_damping_n_s_m": BALANCE_VERTICAL_DAMPING_N_S_M,
+            "orientation_stiffness_nm_rad": list(BALANCE_ORIENTATION_STIFFNESS_NM_RAD),
+            "orientation_damping_nm_s_rad": list(BALANCE_ORIENTATION_DAMPING_NM_S_RAD),
+            "com_height_m": float(plan.parameters["com_height_m"])}
+
+
+class PushedSimulator(Simulator):
+    """A :class:`Simulator` whose trunk is pushed by ``push`` = (start s, duration s, force (3,) N), world frame,
+    at the trunk's CoM, counted from the first step of :meth:`run`."""
+
+    def __init__(self, *args, push, **kwargs):
+        super().__init__(*args, **kwargs)
+        self._push = (float(push[0]), float(push[1]), np.asarray(push[2], float))
+        self._step = None
+
+    def run(self, *args, **kwargs):
+        self._step = 0
+        try:
+            return super().run(*args, **kwargs)
+        finally:
+            self._step = None
+
+    def _command(self, *args, **kwargs):
+        if self._step is not None:
+            start, duration, force = self._push
+            t = self._step * self.params.dt_s
+            if start <= t < start + duration:
+                self.apply_trunk_force(force)
+            self._step += 1
+        return super()._command(*args, **kwargs)
+
+
+def _plan_states(plan, n: int) -> dict:
+    support = np.array(["double", "left", "right"])[plan.support[:n] + 1]
+    return {"plan_support_foot": support, "plan_phase": np.asarray(plan.phase[:n])}
+
+
+def _walk_figures(folder: Path, plan, log: SimLog, signals, ff=None) -> list:
+    try:
+        from gaitlab.output import walk_figures
+    except ImportError:
+        return []
+    return walk_figures.write_walk_figures(folder, plan, log, signals,
+                                           None if ff is None else ff.zmp_in_world_m)
+
+
+__all__ = ["PushedSimulator", "experiment_1", "walk_balance"]
