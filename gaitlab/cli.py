@@ -106,7 +106,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", type=Path, default=None, metavar="FILE", help="JSON file (default runs/bench/<id>.json)")
     p.add_argument("--repeats", type=_positive_int, default=3, help="repeats per measurement (median reported)")
 
-    from gaitlab.sweep import add_sweep_parser
+    from gaitlab.tools.sweep import add_sweep_parser
     add_sweep_parser(sub)
     from gaitlab.validate import add_validate_parser
     add_validate_parser(sub, _positive_float)
@@ -199,12 +199,12 @@ def _dispatch(args) -> int:
                                                   out=args.out)
         return _finish(result)
     if args.command == "bench":
-        from gaitlab import bench
+        from gaitlab.tools import bench
         path = bench.run_bench(out=args.out, repeats=args.repeats)
         print(path)
         return 0
     if args.command == "sweep":
-        from gaitlab.sweep import main_sweep
+        from gaitlab.tools.sweep import main_sweep
         return main_sweep(args)
     if args.command == "validate":
         from gaitlab.validate import main_validate

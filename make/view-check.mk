@@ -10,4 +10,4 @@ view-check: $(STAMP) ## Replay the newest recording in headless Chromium, screen
 	    echo "installing chromium and chromium-driver (Debian packages)"; \
 	    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium chromium-driver; \
 	  else echo "view-check needs chromium and chromedriver: apt-get install chromium chromium-driver" >&2; exit 2; fi; }
-	$(PY) -m gaitlab.output.viewcheck $(RRD) --timeout $(VIEW_TIMEOUT)
+	$(PY) -m gaitlab.tools.viewcheck $(RRD) --timeout $(VIEW_TIMEOUT)

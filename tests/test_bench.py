@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from gaitlab import bench
+from gaitlab.tools import bench
 from gaitlab.errors import InputError
 from gaitlab.model import preset
 from gaitlab.sim import PROFILE_PARTS, SimParams, Simulator, TrunkFeedback

@@ -11,7 +11,6 @@ Ctrl-C (SIGINT to its process group) and with SIGTERM to the sweep process alone
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import os
 import signal
@@ -132,7 +131,6 @@ def group_members(pgid: int) -> list[int]:
 
 
 @pytest.mark.slow
-@pytest.mark.skipif(importlib.util.find_spec("gaitlab.sweep") is None, reason="gaitlab.sweep not written yet")
 @pytest.mark.parametrize("how", ["ctrl-c", "sigterm"])
 def test_interrupted_sweep(how, tmp_path):
     """Ctrl-C (SIGINT to the whole process group, as a terminal does) or SIGTERM to the sweep process only.

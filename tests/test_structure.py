@@ -53,4 +53,6 @@ def test_the_experiment_modules_are_small():
 def test_every_module_says_what_it_is():
     missing = [str(p.relative_to(PACKAGE.parent)) for p in (PACKAGE / "experiments").glob("*.py")
                if ast.get_docstring(ast.parse(p.read_text())) is None]
+    missing += [str(p.relative_to(PACKAGE.parent)) for p in (PACKAGE / "tools").glob("*.py")
+                if ast.get_docstring(ast.parse(p.read_text())) is None]
     assert not missing, f"modules without a docstring: {missing}"

@@ -11,7 +11,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from gaitlab import sweep
+from gaitlab.tools import sweep
 from gaitlab.errors import InputError
 
 REPO = Path(__file__).resolve().parents[1]

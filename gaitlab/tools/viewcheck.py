@@ -1,6 +1,6 @@
 """Replay a run's ``.rrd`` in rerun's own web viewer in headless Chromium and screenshot it.
 
-``python -m gaitlab.output.viewcheck [RRD] [--out PNG] [--timeout S]``
+``python -m gaitlab.tools.viewcheck [RRD] [--out PNG] [--timeout S]``
 
 1. ``rerun --serve-web --bind 127.0.0.1`` loads the recording and serves the web viewer
    and its gRPC proxy on free ports of the loopback interface only.
@@ -306,7 +306,7 @@ def _newest_recording() -> Path:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m gaitlab.output.viewcheck",
+    parser = argparse.ArgumentParser(prog="python -m gaitlab.tools.viewcheck",
                                      description="Replay a recording in rerun's web viewer in headless Chromium "
                                                  "and save a screenshot (viewer.png beside it).")
     parser.add_argument("rrd", nargs="?", type=Path, default=None, help="recording (default: newest under runs/)")

@@ -1,24 +1,11 @@
 """``gaitlab sweep CONFIG``: many replay runs in parallel, one table of their metrics.
 
-The config is a TOML file (read with :mod:`tomllib`). Every combination of the
-``[grid]`` lists, for every trial, is one run::
-
-    # datasets/sweeps/example.toml
-    experiment = 3            # 2: replay on the rig; 3: replay with locked joints, compared with 2
-    trials = ["default"]      # "default" (the embedded clip), trial files, or folders (their .mot/.sto/.csv)
-    duration_s = 2.0          # or: strides = 3 (not both; neither: 10 strides)
-    allow_missing = false     # fill missing joint columns with zeros
-
-    [grid]
-    lock = [["hip_roll", "hip_yaw", "ankle_roll"], ["ankle_roll"]]  # experiment 3 only: joint sets held at zero
-    toe_stiffness_nm_rad = [17.2, 34.4]                               # any gaitlab.sim.SimParams field
-
-Relative trial paths are relative to the config file's folder. The sweep directory
-(``--out DIR``, default ``runs/sweep/<run id>/``) holds ``sweep.json`` (the config and
-the expanded runs), one complete run directory per run (``runs/<index>-<hash>/``, the
-hash of the run's settings), ``sweep.csv`` and ``sweep.parquet`` (one row per run: ``run``,
-``status``, ``error``, the settings as ``config.*`` columns, then every metric of its
-``metrics.json`` flattened with ``.``) and ``summary.png``.
+The config (:mod:`gaitlab.tools.sweep_config`) expands into runs: every combination of its
+``[grid]`` lists, for every trial. The sweep directory (``--out DIR``, default
+``runs/sweep/<run id>/``) holds ``sweep.json`` (the config and the expanded runs), one
+complete run directory per run (``runs/<index>-<hash>/``, the hash of the run's settings),
+``sweep.csv`` and ``sweep.parquet`` (:mod:`gaitlab.tools.sweep_table`: one row per run) and
+``summary.png``.
 
 A failed run is a row with its status and error, never lost. Re-running the same command
 with the same ``--out`` resumes: runs whose ``metrics.json`` has a final status (anything
@@ -42,9 +29,7 @@ features (actors, object store) a sweep of independent runs does not use.
 from __future__ import annotations
 
 import argparse
-import hashlib
 import json
-import math
 import os
 import shutil
 import signal
@@ -52,120 +37,23 @@ import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures import as_completed as local_as_completed
-from dataclasses import fields
 from multiprocessing import get_context
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 from gaitlab.errors import InputError
+from gaitlab.output.rundir import METRICS_FILE, RUNNING_MARKER, RunDir, new_run_id, write_json_atomic
+from gaitlab.tools.sweep_config import expand, load_config, replay_options
+from gaitlab.tools.sweep_table import table_row, write_summary_figure, write_table
 
-try:
-    import tomllib
-except ModuleNotFoundError:  # Python 3.10: the same parser as the tomli package
-    import tomli as tomllib
 # numpy, pandas and matplotlib are imported where used, so that `gaitlab --help` stays quick.
 if TYPE_CHECKING:  # pandas is imported where the table is built
     import pandas as pd
-from gaitlab.output.rundir import METRICS_FILE, RUNNING_MARKER, RunDir, atomic_path, new_run_id, write_json_atomic
 
 SWEEP_ROOT = Path("runs") / "sweep"
 MANIFEST = "sweep.json"
-TRIAL_EXTENSIONS = (".mot", ".sto", ".csv")
-TOP_KEYS = ("experiment", "trials", "strides", "duration_s", "allow_missing", "grid")
 #: Statuses a resumed sweep keeps (``interrupted`` runs are redone).
 FINAL_STATUSES = ("ok", "fell", "diverged", "tracking_lost", "error")
-#: Metrics drawn in ``summary.png`` when the runs have them.
-SUMMARY_METRICS = ("zmp.lateral_rms_m", "cog.lateral_rms_m", "zmp.support_fraction", "gait.double_support_pct",
-                   "slip.left_mm_per_stance", "slip.right_mm_per_stance")
-
-
-# ------------------------------------------------------------------------ config
-def _sim_param_names() -> tuple[str, ...]:
-    from gaitlab.sim import SimParams
-    return tuple(f.name for f in fields(SimParams))
-
-
-def load_config(path: Path) -> dict:
-    """Read and check a sweep config (TOML); returns the parsed dict."""
-    path = Path(path)
-    if not path.is_file():
-        raise InputError(f"{path}: no such sweep config; see datasets/sweeps/example.toml")
-    try:
-        config = tomllib.loads(path.read_text())
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise InputError(f"{path}: not valid TOML ({exc}); see datasets/sweeps/example.toml") from None
-    unknown = [k for k in config if k not in TOP_KEYS]
-    if unknown:
-        raise InputError(f"{path}: unknown key {unknown[0]!r}; use {', '.join(TOP_KEYS)}")
-    if config.get("experiment") not in (2, 3):
-        raise InputError(f"{path}: experiment = {config.get('experiment')!r}; give experiment = 2 or 3")
-    if "strides" in config and "duration_s" in config:
-        raise InputError(f"{path}: give strides or duration_s, not both")
-    grid = config.get("grid", {})
-    if not isinstance(grid, dict):
-        raise InputError(f"{path}: [grid] must be a table of lists")
-    allowed = ("lock",) + _sim_param_names()
-    for key, values in grid.items():
-        if key not in allowed:
-            raise InputError(f"{path}: [grid] {key!r} is not 'lock' or a SimParams field ({', '.join(allowed[1:])})")
-        if not isinstance(values, list) or not values:
-            raise InputError(f"{path}: [grid] {key} must be a non-empty list, e.g. {key} = [1.0, 2.0]")
-    if "lock" in grid and config["experiment"] != 3:
-        raise InputError(f"{path}: [grid] lock needs experiment = 3")
-    return config
-
-
-def _trial_list(config: dict, base: Path) -> list[str]:
-    """The trials as "default" or absolute file paths (folders expanded, sorted)."""
-    trials = config.get("trials", ["default"])
-    if isinstance(trials, str):
-        trials = [trials]
-    out = []
-    for item in trials:
-        if item == "default":
-            out.append("default")
-            continue
-        p = Path(item).expanduser()
-        p = p if p.is_absolute() else base / p
-        if p.is_dir():
-            found = sorted(str(f.resolve()) for f in p.iterdir() if f.suffix.lower() in TRIAL_EXTENSIONS)
-            if not found:
-                raise InputError(f"trials: folder {p} has no {'/'.join(TRIAL_EXTENSIONS)} files")
-            out.extend(found)
-        elif p.is_file():
-            out.append(str(p.resolve()))
-        else:
-            raise InputError(f"trials: {p} is neither a file nor a folder; fix the path in the config")
-    return out
-
-
-def expand(config: dict, base: Path = Path(".")) -> list[dict]:
-    """Every run of the sweep: the trials × the ``[grid]`` product, in a stable order.
-
-    Each run is ``{"name", "experiment", "trial", "strides", "duration_s", "allow_missing",
-    "lock", "params"}``; ``name`` is ``<index>-<hash of the rest>``. SimParams values are
-    validated here (a bad value fails the whole sweep before anything runs).
-    """
-    from itertools import product
-
-    from gaitlab.experiments import DEFAULT_LOCK, parse_lock
-    from gaitlab.sim import SimParams
-    grid = config.get("grid", {})
-    keys = sorted(grid)
-    runs = []
-    for trial in _trial_list(config, Path(base)):
-        for values in product(*(grid[k] for k in keys)):
-            point = dict(zip(keys, values))
-            lock = None
-            if config["experiment"] == 3:
-                lock = list(parse_lock(",".join(point.pop("lock", list(DEFAULT_LOCK)))))
-            SimParams(**point)  # raises InputError naming the field
-            run = {"experiment": config["experiment"], "trial": trial, "strides": config.get("strides"),
-                   "duration_s": config.get("duration_s"), "allow_missing": bool(config.get("allow_missing", False)),
-                   "lock": lock, "params": point}
-            digest = hashlib.sha1(json.dumps(run, sort_keys=True).encode()).hexdigest()[:8]
-            runs.append({"name": f"{len(runs):03d}-{digest}", **run})
-    return runs
 
 
 # ------------------------------------------------------------------------ worker
@@ -176,12 +64,9 @@ def run_one(run: dict, run_dir: str) -> dict:
     """
     os.environ.setdefault("MPLBACKEND", "Agg")
     from gaitlab import experiments
-    from gaitlab.sim import SimParams
     root = Path(run_dir)
     try:
-        options = experiments.ReplayOptions(
-            trial_path=None if run["trial"] == "default" else Path(run["trial"]), strides=run["strides"],
-            duration_s=run["duration_s"], allow_missing=run["allow_missing"], params=SimParams(**run["params"]))
+        options = replay_options(run)
         if run["experiment"] == 2:
             experiments.experiment_2(options=options, out=root)
         else:
@@ -241,7 +126,7 @@ def _dask_results(tasks: list[tuple[dict, str]], jobs: int, scheduler: str | Non
             cluster.close()
 
 
-# ------------------------------------------------------------------------ table
+# ------------------------------------------------------------------------ resume
 def _is_complete(run_dir: Path) -> bool:
     if (run_dir / RUNNING_MARKER).exists() or not (run_dir / METRICS_FILE).is_file():
         return False
@@ -249,92 +134,6 @@ def _is_complete(run_dir: Path) -> bool:
         return json.loads((run_dir / METRICS_FILE).read_text()).get("status") in FINAL_STATUSES
     except (OSError, ValueError):
         return False
-
-
-def _row(run: dict, run_dir: Path, metrics: dict | None, lost: str | None = None) -> dict:
-    import pandas as pd
-    row = {"run": run["name"], "status": "error", "error": lost or "", "run_dir": str(run_dir),
-           "config.experiment": run["experiment"], "config.trial": run["trial"],
-           "config.lock": ",".join(run["lock"]) if run["lock"] else "",
-           "config.strides": run["strides"], "config.duration_s": run["duration_s"]}
-    row.update({f"config.{k}": v for k, v in run["params"].items()})
-    if metrics is not None:
-        metrics = {k: v for k, v in metrics.items() if k != "traceback"}
-        row["status"] = metrics.pop("status", "error")
-        row["error"] = metrics.get("error") or metrics.get("stopped", {}).get("reason", "")
-        flat = pd.json_normalize(metrics, sep=".").iloc[0].to_dict() if metrics else {}
-        row.update({k: json.dumps(v) if isinstance(v, (list, dict)) else v for k, v in flat.items()
-                    if k not in ("error",)})
-    return row
-
-
-def _uniform_columns(table: pd.DataFrame) -> pd.DataFrame:
-    """Object columns holding more than one Python type become strings (Parquet needs one type)."""
-    for col in table.columns[table.dtypes == object]:
-        kinds = {type(v) for v in table[col] if v is not None and not (isinstance(v, float) and math.isnan(v))}
-        if len(kinds) > 1:
-            table[col] = table[col].map(lambda v: None if v is None or (isinstance(v, float) and math.isnan(v))
-                                        else str(v))
-    return table
-
-
-def write_table(sweep_dir: Path, rows: list[dict]) -> pd.DataFrame:
-    """``sweep.csv`` and ``sweep.parquet`` (one row per run), written atomically."""
-    import pandas as pd
-    table = _uniform_columns(pd.DataFrame(rows))
-    with atomic_path(sweep_dir / "sweep.csv") as tmp:
-        table.to_csv(tmp, index=False)
-    with atomic_path(sweep_dir / "sweep.parquet") as tmp:
-        table.to_parquet(tmp, index=False)
-    return table
-
-
-def write_summary_figure(path: Path, table: pd.DataFrame) -> Path:
-    """Key metrics of every run (x: the settings that vary), failed runs marked in red."""
-    from matplotlib.figure import Figure
-    import numpy as np
-    import pandas as pd
-    config_cols = [c for c in table.columns if c.startswith("config.")]
-    varying = [c for c in config_cols if table[c].astype(str).nunique() > 1]
-
-    def label(row) -> str:
-        parts = []
-        for c in varying:
-            value = row[c]
-            value = Path(value).name if c == "config.trial" else value
-            parts.append(f"{c.removeprefix('config.')}={value:.4g}" if isinstance(value, float) else
-                         f"{c.removeprefix('config.')}={value}")
-        return "\n".join(parts) or row["run"]
-
-    present = [m for m in SUMMARY_METRICS if m in table.columns and table[m].notna().any()]
-    labels = [label(r) for _, r in table.iterrows()]
-    ok = (table["status"] == "ok").to_numpy()
-    ncols = min(max(len(present), 1), 3)
-    nrows = math.ceil(max(len(present), 1) / ncols)
-    fig = Figure(figsize=(max(9.0, 1.2 * ncols * len(table)), 2.8 * nrows + 1.2), layout="constrained")
-    axes = fig.subplots(nrows, ncols, sharex=True, squeeze=False).ravel()
-    for ax in axes[max(len(present), 1):]:
-        ax.set_visible(False)
-    x = np.arange(len(table))
-    for ax, metric in zip(axes, present):
-        values = pd.to_numeric(table[metric], errors="coerce").to_numpy()
-        ax.plot(x[ok], values[ok], "o", color="tab:blue", label="ok")
-        if (~ok).any():
-            ax.plot(x[~ok], values[~ok], "x", color="tab:red", ms=8, label="not ok")
-        ax.set_ylabel(metric, fontsize=8)
-        ax.grid(alpha=0.3)
-    if not present:
-        axes[0].text(0.5, 0.5, "no run produced gait metrics", ha="center", va="center", transform=axes[0].transAxes)
-    for ax in axes[:max(len(present), 1)]:
-        for i in np.flatnonzero(~ok):
-            ax.annotate(table["status"].iloc[i], (x[i], 0), xycoords=("data", "axes fraction"), color="tab:red",
-                        fontsize=7, ha="center", va="bottom")
-        ax.set_xticks(x, labels, fontsize=6, rotation=45, ha="right")
-        ax.tick_params(labelbottom=True)
-    fig.suptitle(f"Sweep: {len(table)} runs, {int(ok.sum())} ok", fontsize=10)
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=150, format="png")
-    return Path(path)
 
 
 # -------------------------------------------------------------------------- entry
@@ -402,7 +201,7 @@ def sweep(config_path: Path, *, out: Path | None = None, jobs: int | None = None
         raise
     finally:
         signal.signal(signal.SIGTERM, previous_term)
-        rows = [_row(names[n], run_root / n, results.get(n), lost.get(n, "not run (sweep interrupted)"))
+        rows = [table_row(names[n], run_root / n, results.get(n), lost.get(n, "not run (sweep interrupted)"))
                 for n in names]
         table = write_table(root, rows)
         write_summary_figure(root / "summary.png", table)
