@@ -1,0 +1,246 @@
+"""``gaitlab sweep CONFIG``: many replay runs in parallel, one table of their metrics.
+
+The config (:mod:`gaitlab.tools.sweep_config`) expands into runs: every combination of its
+``[grid]`` lists, for every trial. The sweep directory (``--out DIR``, default
+``runs/sweep/<run id>/``) holds ``sweep.json`` (the config and the expanded runs), one
+complete run directory per run (``runs/<index>-<hash>/``, the hash of the run's settings),
+``sweep.csv`` and ``sweep.parquet`` (:mod:`gaitlab.tools.sweep_table`: one row per run) and
+``summary.png``.
+
+A failed run is a row with its status and error, never lost. Re-running the same command
+with the same ``--out`` resumes: runs whose ``metrics.json`` has a final status (anything
+but ``interrupted``) are kept; missing, ``interrupted`` or still-``RUNNING`` runs are
+redone from scratch. Progress goes to standard error; the last line of standard output
+is the sweep directory. Exit status: 0 when every run finished without ``error``
+(a fall is a result), 1 otherwise, 130 when interrupted.
+
+Executors. ``local`` (default): :class:`concurrent.futures.ProcessPoolExecutor` with
+``--jobs`` processes (default: all cores), ``spawn``-started so each worker holds its
+own PyBullet client. ``dask``: Dask distributed (optional extra ``gaitlab[dask]``);
+with ``--scheduler ADDRESS`` it connects to a running scheduler (its workers need gaitlab
+installed and the sweep directory on a shared file system), without it starts a
+``LocalCluster`` of ``--jobs`` single-threaded worker processes bound to 127.0.0.1. Dask
+rather than Ray: a pure-pip install with no daemon, a futures API that mirrors
+``concurrent.futures`` (so both executors share one code path), and a local cluster that
+binds to the loopback interface for tests; Ray would add a large binary runtime for
+features (actors, object store) a sweep of independent runs does not use.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import signal
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import as_completed as local_as_completed
+from multiprocessing import get_context
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from gaitlab.errors import InputError
+from gaitlab.output.rundir import METRICS_FILE, RUNNING_MARKER, RunDir, new_run_id, write_json_atomic
+from gaitlab.tools.sweep_config import expand, load_config, replay_options
+from gaitlab.tools.sweep_table import table_row, write_summary_figure, write_table
+
+# numpy, pandas and matplotlib are imported where used, so that `gaitlab --help` stays quick.
+if TYPE_CHECKING:  # pandas is imported where the table is built
+    import pandas as pd
+
+SWEEP_ROOT = Path("runs") / "sweep"
+MANIFEST = "sweep.json"
+#: Statuses a resumed sweep keeps (``interrupted`` runs are redone).
+FINAL_STATUSES = ("ok", "fell", "diverged", "tracking_lost", "error")
+
+
+# ------------------------------------------------------------------------ worker
+def run_one(run: dict, run_dir: str) -> dict:
+    """Execute one run into ``run_dir`` (in a worker process); returns its metrics.json content.
+
+    Any error still leaves ``run_dir/metrics.json`` with status ``error`` and the message.
+    """
+    os.environ.setdefault("MPLBACKEND", "Agg")
+    from gaitlab import experiments
+    root = Path(run_dir)
+    try:
+        options = replay_options(run)
+        if run["experiment"] == 2:
+            experiments.experiment_2(options=options, out=root)
+        else:
+            experiments.experiment_3(lock=tuple(run["lock"]), options=options, out=root)
+    except Exception as exc:  # recorded in the run, reported in the table
+        if not (root / METRICS_FILE).is_file():
+            root.mkdir(parents=True, exist_ok=True)
+            RunDir(root).finish("error", {"error": f"{type(exc).__name__}: {exc}"})
+    return json.loads((root / METRICS_FILE).read_text())
+
+
+# --------------------------------------------------------------------- executors
+def _forward_sigterm(signum, frame):  # noqa: ARG001
+    """SIGTERM to the sweep: pass it to the local workers (their runs end as interrupted), then stop."""
+    import multiprocessing
+    for child in multiprocessing.active_children():
+        try:
+            os.kill(child.pid, signal.SIGTERM)
+        except ProcessLookupError:
+            pass
+    raise KeyboardInterrupt("SIGTERM")
+
+
+def _local_results(tasks: list[tuple[dict, str]], jobs: int):
+    with ProcessPoolExecutor(max_workers=jobs, mp_context=get_context("spawn")) as pool:
+        futures = {pool.submit(run_one, run, d): run["name"] for run, d in tasks}
+        try:
+            for f in local_as_completed(futures):
+                yield futures[f], f
+        except BaseException:
+            pool.shutdown(wait=True, cancel_futures=True)
+            raise
+
+
+def _dask_results(tasks: list[tuple[dict, str]], jobs: int, scheduler: str | None):
+    try:
+        from distributed import Client, LocalCluster
+        from distributed import as_completed as dask_as_completed
+    except ImportError:
+        raise InputError("--executor dask needs Dask distributed: pip install 'gaitlab[dask]'") from None
+    cluster = None
+    if scheduler is None:
+        cluster = LocalCluster(n_workers=jobs, threads_per_worker=1, processes=True, host="127.0.0.1",
+                               dashboard_address=None)
+    try:
+        client = Client(cluster if cluster is not None else scheduler)
+    except OSError as exc:
+        raise InputError(f"--scheduler {scheduler}: cannot connect ({exc}); check the address") from None
+    try:
+        futures = {client.submit(run_one, run, d, key=f"gaitlab-sweep-{run['name']}-{new_run_id()}", pure=False):
+                   run["name"] for run, d in tasks}
+        for f in dask_as_completed(list(futures)):
+            yield futures[f], f
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+# ------------------------------------------------------------------------ resume
+def _is_complete(run_dir: Path) -> bool:
+    if (run_dir / RUNNING_MARKER).exists() or not (run_dir / METRICS_FILE).is_file():
+        return False
+    try:
+        return json.loads((run_dir / METRICS_FILE).read_text()).get("status") in FINAL_STATUSES
+    except (OSError, ValueError):
+        return False
+
+
+# -------------------------------------------------------------------------- entry
+def _sweep_dir(out: Path | None, config: dict, runs: list[dict]) -> Path:
+    """A new sweep directory, or ``out`` when it is new, empty or holds this same sweep (resume)."""
+    if out is None:
+        root = SWEEP_ROOT / new_run_id()
+        root.mkdir(parents=True, exist_ok=False)
+    else:
+        root = Path(out)
+        if root.exists() and not root.is_dir():
+            raise InputError(f"--out {root}: exists and is not a directory; give a new directory path")
+        if root.is_dir() and any(root.iterdir()):
+            manifest = root / MANIFEST
+            if not manifest.is_file():
+                raise InputError(f"--out {root}: not empty and not a sweep directory; choose a new or empty one")
+            previous = json.loads(manifest.read_text())
+            if [r["name"] for r in previous.get("runs", [])] != [r["name"] for r in runs]:
+                raise InputError(f"--out {root}: holds a different sweep (other config); give a new directory")
+        root.mkdir(parents=True, exist_ok=True)
+    write_json_atomic(root / MANIFEST, {"config": config, "runs": runs})
+    return root
+
+
+def sweep(config_path: Path, *, out: Path | None = None, jobs: int | None = None, executor: str = "local",
+          scheduler: str | None = None) -> tuple[Path, pd.DataFrame]:
+    """Run (or resume) a sweep; returns the sweep directory and its table."""
+    config_path = Path(config_path)
+    config = load_config(config_path)
+    runs = expand(config, config_path.parent)
+    if executor not in ("local", "dask"):
+        raise InputError(f"--executor {executor}: choose local or dask")
+    if scheduler is not None and executor != "dask":
+        raise InputError("--scheduler needs --executor dask")
+    jobs = jobs or os.cpu_count() or 1
+    root = _sweep_dir(out, config, runs)
+    run_root = root / "runs"
+    todo, results, names = [], {}, {r["name"]: r for r in runs}
+    for run in runs:
+        d = run_root / run["name"]
+        if _is_complete(d):
+            results[run["name"]] = json.loads((d / METRICS_FILE).read_text())
+        else:
+            if d.exists():
+                shutil.rmtree(d)  # incomplete: redo from scratch
+            todo.append((run, str(d.resolve())))
+    sys.stderr.write(f"sweep: {len(runs)} runs, {len(runs) - len(todo)} already done, {len(todo)} to run "
+                     f"({executor}, {jobs if scheduler is None else 'remote'} workers) -> {root}\n")
+    lost: dict[str, str] = {}
+    t0 = time.perf_counter()
+    previous_term = signal.signal(signal.SIGTERM, _forward_sigterm)
+    try:
+        if todo:
+            source = _local_results(todo, jobs) if executor == "local" else _dask_results(todo, jobs, scheduler)
+            for done, (name, future) in enumerate(source, start=1):
+                try:
+                    results[name] = future.result()
+                    status = results[name].get("status")
+                except Exception as exc:  # the worker died (crash, lost process): report it as a row
+                    lost[name] = f"worker failed: {type(exc).__name__}: {exc}"
+                    status = "error"
+                sys.stderr.write(f"sweep: [{done}/{len(todo)}] {name} {status} ({time.perf_counter() - t0:.1f} s)\n")
+    except KeyboardInterrupt as exc:
+        exc.sweep_dir = root  # for the command's last line
+        raise
+    finally:
+        signal.signal(signal.SIGTERM, previous_term)
+        rows = [table_row(names[n], run_root / n, results.get(n), lost.get(n, "not run (sweep interrupted)"))
+                for n in names]
+        table = write_table(root, rows)
+        write_summary_figure(root / "summary.png", table)
+    return root, table
+
+
+def add_sweep_parser(subparsers) -> argparse.ArgumentParser:
+    """Add the ``sweep`` subcommand to ``gaitlab``'s subparsers."""
+    p = subparsers.add_parser("sweep", help="run a grid of replay runs in parallel (TOML config) into one table",
+                              description="Run every combination of a TOML sweep config (trials x [grid]) in "
+                              "parallel; re-run with the same --out to resume. Example: datasets/sweeps/example.toml")
+    p.add_argument("config", type=Path, metavar="CONFIG", help="sweep config (.toml)")
+    p.add_argument("--out", type=Path, default=None, metavar="DIR",
+                   help="sweep directory (default runs/sweep/<id>/); an existing sweep directory is resumed")
+    p.add_argument("--jobs", type=int, default=None, metavar="N", help="parallel runs (default: all cores)")
+    p.add_argument("--executor", choices=("local", "dask"), default="local",
+                   help="local: process pool on this machine (default); dask: Dask distributed (gaitlab[dask])")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="with --executor dask: a running scheduler, e.g. tcp://10.0.0.5:8786 "
+                        "(default: a local cluster on 127.0.0.1)")
+    return p
+
+
+def main_sweep(args) -> int:
+    """The ``sweep`` command: prints the sweep directory last; 0 if no run errored, else 1."""
+    if args.jobs is not None and args.jobs < 1:
+        raise InputError(f"--jobs {args.jobs}: give at least 1")
+    try:
+        root, table = sweep(args.config, out=args.out, jobs=args.jobs, executor=args.executor,
+                            scheduler=args.scheduler)
+    except KeyboardInterrupt as exc:
+        if getattr(exc, "sweep_dir", None) is not None:
+            print(exc.sweep_dir)
+        raise
+    counts = table["status"].value_counts().to_dict()
+    sys.stderr.write("sweep: " + ", ".join(f"{v} {k}" for k, v in counts.items()) + "\n")
+    print(root)
+    return 0 if "error" not in counts else 1
+
+
+__all__ = ["add_sweep_parser", "expand", "load_config", "main_sweep", "run_one", "sweep", "write_summary_figure",
+           "write_table"]
