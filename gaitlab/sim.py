@@ -632,17 +632,6 @@ def _read_contacts(points, sphere_column: dict, log: SimLog, k: int) -> float:
     return deepest
 
 
-def forward_kinematics(urdf_path: Path, q_actuated_rad: np.ndarray, *, trunk_origin_in_world_m=(0.0, 0.0, 1.0),
-                       links=("l_foot", "r_foot")) -> dict[str, tuple[np.ndarray, np.ndarray]]:
-    """Link frame poses of the free model, trunk upright: kept for old callers, the model computes them.
-
-    Delegates to :meth:`gaitlab.model.dynamics.BodyModel.link_poses_in_world` (pinocchio on the
-    same URDF); call that instead.
-    """
-    from gaitlab.model.dynamics import BodyModel
-    return BodyModel(urdf_path, rig=False).link_poses_in_world(q_actuated_rad, trunk_origin_in_world_m, links)
-
-
 def bare_step_cost_us(urdf_path: Path, spec: BodySpec, n_steps: int = 2000, params: SimParams | None = None,
                       stats: dict | None = None) -> float:
     """Median cost in µs of a bare ``stepSimulation`` with the free model standing still (benchmark baseline).
@@ -682,4 +671,4 @@ def bare_step_cost_us(urdf_path: Path, spec: BodySpec, n_steps: int = 2000, para
 
 __all__ = ["BODY_LINKS", "BalanceFeedback", "FaultLimits", "PROFILE_PARTS", "SimParams", "Simulator", "TrunkFeedback",
            "dcm_gains", "orientation_error_rad", "torque_limits_nm",
-           "bare_step_cost_us", "forward_kinematics"]
+           "bare_step_cost_us"]

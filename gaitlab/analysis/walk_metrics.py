@@ -1,13 +1,11 @@
 """Walk metrics of experiment 1: steps completed, fall, IK against the URDF, tracking of the plan, touch-downs.
 
 Pure NumPy on the plan, the SimLog and its GaitSignals; the IK check takes the URDF's
-forward kinematics of the plan (:func:`gaitlab.sim.forward_kinematics`, PyBullet),
-computed by :func:`walk_metrics` itself (imported where it is used).
+forward kinematics of the plan's feet as arrays (:func:`ik_check_rows` says which samples;
+the caller computes them with :meth:`gaitlab.model.dynamics.BodyModel.link_poses_in_world`).
 """
 
 from __future__ import annotations
-
-from pathlib import Path
 
 import numpy as np
 
@@ -60,8 +58,22 @@ def touchdown_torque_ratios(plan, torque_nm: np.ndarray, dt_s: float, window_s: 
     return out
 
 
-def walk_metrics(spec: BodySpec, plan, urdf: Path, log: SimLog, signals, ff=None) -> dict:
+#: The IK check's sampling of the plan: every this many control steps.
+IK_CHECK_EVERY = 10
+
+
+def ik_check_rows(n_plan: int) -> np.ndarray:
+    """Plan samples whose feet the IK check compares with the URDF's forward kinematics."""
+    return np.arange(0, n_plan, IK_CHECK_EVERY)
+
+
+def walk_metrics(spec: BodySpec, plan, log: SimLog, signals, ff=None, *,
+                 foot_fk_in_world_m: np.ndarray) -> dict:
     """Experiment 1's own metrics: steps completed, fall, IK against the URDF, tracking of the plan.
+
+    ``foot_fk_in_world_m`` (M, 2, 3): the left and right foot-link origins (ankles) of the
+    URDF's forward kinematics at the plan's joint angles and trunk path, at
+    :func:`ik_check_rows` (m, world frame).
 
     ZMP against the plan: the measured (contact) ZMP against the plan's ZMP (where the
     feed-forward puts the plan's ground force: its multibody ZMP; without a feed-forward the
@@ -70,7 +82,6 @@ def walk_metrics(spec: BodySpec, plan, urdf: Path, log: SimLog, signals, ff=None
     single and its (walking) double support separately; and against the planner's reference.
     """
     from gaitlab.motion.walk import steady_stride_window_s
-    from gaitlab.sim import forward_kinematics
     n = log.n_filled
     # Touch-downs planned: the support switching to a foot; completed when the run got past them.
     support = plan.support
@@ -78,16 +89,15 @@ def walk_metrics(spec: BodySpec, plan, urdf: Path, log: SimLog, signals, ff=None
     steps_completed = int(np.sum(touchdowns < n))
     trunk_z = log.link_frame_position_in_world_m[:n, 0, 2]
     fell = bool(np.any(trunk_z < 0.7 * plan.initial_trunk_position_in_world_m[2]))
-    # IK against PyBullet's kinematics of the URDF, every 10 ms of the plan.
-    rows = np.arange(0, len(plan.q_rad), 10)
-    fk = forward_kinematics(urdf, plan.q_rad[rows], trunk_origin_in_world_m=plan.trunk_position_in_world_m[rows])
+    # IK against the URDF's kinematics, every IK_CHECK_EVERY steps of the plan.
+    rows = ik_check_rows(len(plan.q_rad))
     errors = []
     for i, link in enumerate(("l_foot", "r_foot")):
         if plan.feet is not None:
             planned_ankle = plan.feet.ankle_in_world_m[rows, i]
         else:  # flat feet: the ankle is above the sole point
             planned_ankle = plan.foot_position_in_world_m[rows, i] + np.array([0.0, 0.0, spec.ankle_height_m])
-        errors.append(np.linalg.norm(fk[link][0] - planned_ankle, axis=1))
+        errors.append(np.linalg.norm(foot_fk_in_world_m[:, i] - planned_ankle, axis=1))
     ik_error = float(np.max(errors))
     com, plan_com = signals.com_in_world_m[:n], plan.com_plan_in_world_m[:n]
     zmp, ref = signals.zmp_contact_in_world_m[:n], plan.zmp_reference_in_world_m[:n]

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from gaitlab.analysis.walk_metrics import walk_metrics
+from gaitlab.analysis.walk_metrics import ik_check_rows, walk_metrics
 from gaitlab.experiments.options import WALK_STEP_LENGTH_M, WALK_STEP_PERIOD_S, WalkOptions, options_from
 from gaitlab.experiments.runner import RUNS_ROOT, RunResult, Simulation, execute, urdf_for
 from gaitlab.model import preset
@@ -93,13 +93,23 @@ def experiment_1(options: WalkOptions | None = None, *, out=None, runs_root=RUNS
               "balance": _balance_config(plan, params, spec.total_mass_kg()) if ff is not None and balance else None,
               "push": None if push is None else {"time_s": push[0], "duration_s": push[1],
                                                  "force_n": list(map(float, push[2]))}}
+    foot_fk = _foot_fk(urdf, plan)
     result = execute("experiment-1", spec, sim_def, config, out=out, runs_root=runs_root,
-                   extra_metrics=lambda log, signals: walk_metrics(spec, plan, urdf, log, signals, ff),
+                   extra_metrics=lambda log, signals: walk_metrics(spec, plan, log, signals, ff,
+                                                                   foot_fk_in_world_m=foot_fk),
                    extra_states=lambda log: _plan_states(plan, log.n_filled),
                    extra_figures=lambda folder, log, signals: _walk_figures(folder, plan, log, signals, ff),
                    stride_window_s=steady_stride_window_s(plan), params=params)  # launch and stop strides left out
     result.extra.update(plan=plan, plan_com=plan.com_plan_in_world_m, feedforward=ff)
     return result
+
+
+def _foot_fk(urdf, plan) -> np.ndarray:
+    """The URDF's foot origins (M, 2, 3) at the plan's IK-check samples (the IK's oracle), m."""
+    from gaitlab.model.dynamics import BodyModel
+    rows = ik_check_rows(len(plan.q_rad))
+    poses = BodyModel(urdf, rig=False).link_poses_in_world(plan.q_rad[rows], plan.trunk_position_in_world_m[rows])
+    return np.stack([poses["l_foot"][0], poses["r_foot"][0]], axis=1)
 
 
 def _balance_config(plan, params: SimParams, body_mass_kg: float) -> dict:
