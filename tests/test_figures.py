@@ -12,8 +12,9 @@ from test_record import synthetic_run
 
 from gaitlab.analysis.signals import PHASE_S
 from gaitlab.output import figures
+from gaitlab.output.style import DPI, PHASE_COLOR
 from gaitlab.output.figures import (
-    DPI, comparison_overlay, draw_zmp_path_top_view, stance_footprints, write_standard_figures,
+    comparison_overlay, draw_zmp_path_top_view, stance_footprints, write_standard_figures,
 )
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
@@ -57,7 +58,7 @@ def test_standard_figures_are_pngs_of_the_expected_size(standard):
 
 def test_foot_switch_figure_draws_every_phase_band(standard):
     out, _ = standard
-    for colour in figures.PHASE_COLOR[1:]:  # H, F, P bands (S is a light grey)
+    for colour in PHASE_COLOR[1:]:  # H, F, P bands (S is a light grey)
         assert _has_colour(out / "foot_switches.png", colour), colour
 
 

@@ -226,7 +226,7 @@ def test_values_and_timelines_match_the_log(walk, recording):
                                log.link_frame_position_in_world_m[steps_3d, foot], atol=1e-6)
     # spheres: 16 per row, coloured red exactly where the log's normal force exceeds the threshold
     steps_s, colors = _column(chunks, "/world/contact/spheres", "Points3D:colors")
-    touching = np.array(colors) == record._rgba((220, 30, 30))
+    touching = np.array(colors) == record.rgba((220, 30, 30))
     assert np.array_equal(touching, log.sphere_normal_force_n[steps_s] > record.CONTACT_FORCE_N)
 
 

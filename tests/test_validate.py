@@ -14,7 +14,7 @@ import synthetic_plates as sp
 from cli_run import run_cli
 from gaitlab.analysis.validation import compare_ground_reaction, contacts_from_force, estimate_body_weight
 from gaitlab.motion.plates import read_plates
-from gaitlab.output.figures import DPI
+from gaitlab.output.style import DPI
 
 DEV_DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "walk_subject11"
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"

@@ -10,7 +10,7 @@ from gaitlab.analysis.metrics import compute_signals
 from gaitlab.experiments import urdf_for
 from gaitlab.model import preset
 from gaitlab.motion.walk import plan_walk
-from gaitlab.output.figures import DPI
+from gaitlab.output.style import DPI
 from gaitlab.output.walk_figures import robot_soles_in_world_m, sphere_layout_in_foot_m, write_walk_figures
 from gaitlab.sim import SimParams, Simulator
 

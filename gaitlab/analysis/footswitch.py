@@ -24,6 +24,7 @@ import numpy as np
 import pandas as pd
 from scipy.signal import butter, sosfiltfilt
 
+from gaitlab.analysis.runs import run_ids, run_lengths
 from gaitlab.analysis.signals import PHASE_F, PHASE_H, PHASE_P, PHASE_S
 from gaitlab.errors import InputError
 from gaitlab.model.body import SIDES, SWITCHES
@@ -193,15 +194,6 @@ def raw_phase(closed: np.ndarray) -> np.ndarray:
     return phase
 
 
-def run_lengths(x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Run-length encoding of a 1-D array: (starts, lengths, values)."""
-    x = np.asarray(x)
-    if len(x) == 0:
-        return np.zeros(0, int), np.zeros(0, int), x[:0]
-    starts = np.flatnonzero(np.r_[True, x[1:] != x[:-1]])
-    return starts, np.diff(np.r_[starts, len(x)]), x[starts]
-
-
 def debounce(states: np.ndarray, min_steps: int) -> np.ndarray:
     """Accept a state only if it persists ``min_steps`` samples; shorter runs take the
     previous accepted state (leading short runs take the first accepted one).
@@ -271,9 +263,7 @@ def debounce_within(states: np.ndarray, groups: np.ndarray, min_steps: int) -> n
     states, groups = np.asarray(states), np.asarray(groups)
     if min_steps <= 1 or len(states) == 0:
         return states.copy()
-    change = np.r_[True, (states[1:] != states[:-1]) | (groups[1:] != groups[:-1])]
-    starts = np.flatnonzero(change)
-    lengths = np.diff(np.r_[starts, len(states)])
+    starts, lengths, _ = run_lengths(np.column_stack([states, groups]))
     values = states[starts]
     accepted = pd.Series(np.where(lengths >= min_steps, values, np.nan))
     by_group = accepted.groupby(groups[starts])
@@ -316,7 +306,7 @@ def foot_phase(region_loaded: np.ndarray, dt_s: float, debounce_ms: float = DEBO
     phase = np.full(raw.shape, PHASE_S, int)
     for i in range(raw.shape[1]):
         stance = debounce_contact(loaded[:, i], contact_steps)
-        run = np.cumsum(np.r_[True, stance[1:] != stance[:-1]])
+        run = run_ids(stance)
         sub = pd.Series(np.where(raw[:, i] == PHASE_S, np.nan, raw[:, i])).groupby(run)
         filled = sub.ffill().fillna(sub.bfill())  # every stance run holds loaded samples
         filled = filled.fillna(PHASE_S).to_numpy().astype(int)  # the swing runs (not used)

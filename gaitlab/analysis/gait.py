@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from gaitlab.analysis.runs import run_lengths
 from gaitlab.analysis.signals import PHASE_NAMES, PHASE_S
 
 
@@ -56,7 +57,7 @@ def stride_arrays(heel_strike_idx: list[np.ndarray], n_steps: int) -> tuple[np.n
 
 
 def _phase_string(phase: np.ndarray) -> str:
-    return "".join(PHASE_NAMES[v] for v in phase[np.r_[True, phase[1:] != phase[:-1]]])
+    return "".join(PHASE_NAMES[v] for v in run_lengths(phase)[2])
 
 
 def side_parameters(phase: np.ndarray, heel_strike_idx: np.ndarray, dt_s: float) -> dict:

@@ -24,6 +24,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from gaitlab.analysis.runs import run_lengths
+
 #: Thresholds above which a run gets a quality warning.
 THRESHOLDS = {
     "torque_limit_fraction": 0.005,
@@ -43,10 +45,7 @@ def _short_runs(mask: np.ndarray, min_steps: int) -> int:
     mask = np.asarray(mask, bool)
     if len(mask) < 3:
         return 0
-    edges = np.flatnonzero(mask[1:] != mask[:-1]) + 1
-    bounds = np.concatenate([[0], edges, [len(mask)]])
-    lengths = np.diff(bounds)
-    inner = lengths[1:-1]
+    inner = run_lengths(mask)[1][1:-1]
     return int(np.sum(inner < min_steps))
 
 

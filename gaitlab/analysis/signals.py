@@ -15,6 +15,8 @@ import numpy as np
 PHASE_S, PHASE_H, PHASE_F, PHASE_P = 0, 1, 2, 3
 PHASE_NAMES = ("S", "H", "F", "P")
 PHASE_LABELS = ("swing", "heel strike", "foot flat", "push-off")
+#: Side codes (``gaitlab.model.body.SIDES``) as words, the keys of the per-side metrics.
+SIDE_WORD = {"l": "left", "r": "right"}
 
 
 @dataclass

@@ -47,8 +47,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-SIDES = ("l", "r")
-SIDE_WORD = {"l": "left", "r": "right"}
+from gaitlab.analysis.runs import true_runs
+from gaitlab.analysis.signals import SIDE_WORD
+from gaitlab.model.body import SIDES
 KINDS = ("heel_strike", "toe_off")
 
 DEFAULT_THRESHOLD_N = 20.0
@@ -119,13 +120,9 @@ def contacts_from_force(time_s, force_n, *, threshold_n: float = DEFAULT_THRESHO
     if t.size == 0:
         return Contacts(np.zeros((0, 2)), np.zeros(0, bool), np.zeros(0, bool))
     loaded = np.nan_to_num(f, nan=-np.inf) > threshold_n
-    change = np.diff(loaded.astype(np.int8))
-    starts = [(_crossing_s(t, f, i, threshold_n), True) for i in np.flatnonzero(change == 1) + 1]
-    ends = [(_crossing_s(t, f, i, threshold_n), True) for i in np.flatnonzero(change == -1) + 1]
-    if loaded[0]:
-        starts.insert(0, (float(t[0]), False))
-    if loaded[-1]:
-        ends.append((float(t[-1]), False))
+    on = true_runs(loaded)  # (start, stop): a run at an end of the record has no event there
+    starts = [(_crossing_s(t, f, a, threshold_n), True) if a > 0 else (float(t[0]), False) for a, _ in on]
+    ends = [(_crossing_s(t, f, b, threshold_n), True) if b < len(t) else (float(t[-1]), False) for _, b in on]
     spans: list[list] = []
     for (start, start_event), (end, end_event) in zip(starts, ends):
         if spans and start - spans[-1][1] < bridge_s:  # a dropout: bridge it

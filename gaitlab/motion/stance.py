@@ -28,6 +28,7 @@ import numpy as np
 from scipy import ndimage
 from scipy.signal import butter, sosfiltfilt
 
+from gaitlab.analysis.runs import true_runs as runs  # noqa: F401 (motion.retarget imports it from here)
 from gaitlab.errors import InputError
 from gaitlab.model.body import SIDES, BodySpec
 from gaitlab.motion.ik import foot_pose
@@ -38,12 +39,6 @@ SPEED_FRACTION = 0.3
 LOWPASS_HZ = 10.0
 #: Shortest stance or swing kept, s.
 DEBOUNCE_S = 0.05
-
-
-def runs(mask: np.ndarray) -> list[tuple[int, int]]:
-    """(start, stop) index ranges of the consecutive True values of a 1-D mask."""
-    edges = np.diff(np.concatenate(([0], np.asarray(mask).astype(np.int8), [0])))
-    return list(zip(np.flatnonzero(edges == 1).tolist(), np.flatnonzero(edges == -1).tolist()))
 
 
 def sole_points_m(spec: BodySpec, side: str, q_leg_rad: np.ndarray) -> np.ndarray:

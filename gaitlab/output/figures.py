@@ -3,7 +3,7 @@
 Every function takes the run's :class:`SimLog` and :class:`GaitSignals` (and an output
 path) and returns the path it wrote. Figures use matplotlib's object API
 (:class:`matplotlib.figure.Figure`, no pyplot state), so they are safe to draw from
-any thread and never open a window. Lines are decimated to at most ``MAX_POINTS``
+any thread and never open a window. Lines are decimated to at most :data:`gaitlab.output.style.MAX_POINTS`
 samples for speed; phase bands use the exact phase changes. Double support (both feet
 on the ground) is shaded grey in the time plots.
 """
@@ -18,58 +18,15 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Patch, Polygon
 from scipy.spatial import ConvexHull, QhullError
 
+from gaitlab.analysis.runs import runs
 from gaitlab.analysis.signals import PHASE_LABELS, PHASE_NAMES, PHASE_S, GaitSignals
 from gaitlab.model.body import SIDES, SWITCHES, BodySpec
-from gaitlab.output.rundir import atomic_path
+from gaitlab.output.style import PHASE_COLOR, SIDE_COLOR, SIDE_WORD, STYLE, figure, rows, save
 from gaitlab.simlog import SimLog
 
-DPI = 150
-MAX_POINTS = 4000
 #: The standard top view shows this many seconds from the start (a whole long walk at equal
 #: aspect would be a thin line).
 TOP_VIEW_WINDOW_S = 5.0
-SIDE_COLOR = {"l": "tab:blue", "r": "tab:red"}
-SIDE_WORD = {"l": "left", "r": "right"}
-#: Phase band colours in PHASE_NAMES order (S, H, F, P).
-PHASE_COLOR = ("0.85", "tab:orange", "tab:green", "tab:purple")
-_STYLE = {
-    "font.size": 9, "axes.titlesize": 10, "axes.labelsize": 9, "legend.fontsize": 8,
-    "axes.grid": True, "grid.alpha": 0.35, "grid.linewidth": 0.6, "lines.linewidth": 1.1,
-    "axes.spines.top": False, "axes.spines.right": False, "savefig.dpi": DPI,
-}
-
-
-def _rows(n: int, max_points: int = MAX_POINTS) -> np.ndarray:
-    """Indices of every k-th row so that at most ``max_points`` remain (the last row included)."""
-    k = max(1, int(np.ceil(n / max_points)))
-    rows = np.arange(0, n, k)
-    return rows if n == 0 or rows[-1] == n - 1 else np.r_[rows, n - 1]
-
-
-def _save(fig: Figure, path: Path | str) -> Path:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, format="png", dpi=DPI)
-    return path
-
-
-def _figure(width_in: float, height_in: float, **margins) -> Figure:
-    """A figure with fixed margins (fractions; matplotlib's layout engines cost ~0.15 s per figure)."""
-    fig = Figure(figsize=(width_in, height_in), dpi=DPI)
-    fig.subplots_adjust(**({"left": 0.8 / width_in, "right": 1 - 0.2 / width_in, "bottom": 0.5 / height_in,
-                            "top": 1 - 0.35 / height_in, "hspace": 0.15, "wspace": 0.25} | margins))
-    return fig
-
-
-def _runs(codes: np.ndarray) -> list[tuple[int, int, int]]:
-    """(start, stop, code) of each run of equal values in ``codes`` (stop exclusive)."""
-    codes = np.asarray(codes)
-    if codes.size == 0:
-        return []
-    edges = np.flatnonzero(codes[1:] != codes[:-1]) + 1
-    starts, stops = np.r_[0, edges], np.r_[edges, codes.size]
-    return [(int(a), int(b), int(codes[a])) for a, b in zip(starts, stops)]
 
 
 def _shade_double_support(ax, t: np.ndarray, signals: GaitSignals) -> None:
@@ -77,7 +34,7 @@ def _shade_double_support(ax, t: np.ndarray, signals: GaitSignals) -> None:
     n = t.size
     both = np.all(signals.phase[:n] != PHASE_S, axis=1)
     dt = float(t[1] - t[0]) if n > 1 else 0.0
-    for a, b, on in _runs(both.astype(int)):
+    for a, b, on in runs(both.astype(int)):
         if on:
             ax.axvspan(t[a], t[b - 1] + dt, color="0.5", alpha=0.15, lw=0)
 
@@ -93,9 +50,9 @@ def _n(log: SimLog) -> int:
 def zmp_vs_time(log: SimLog, signals: GaitSignals, path: Path | str) -> Path:
     """ZMP (from contacts and, for a free trunk, from the multibody) and CoG projection vs time, x and y."""
     n = _n(log)
-    t, r = log.time_s[:n], _rows(n)
-    with mpl.rc_context(_STYLE):
-        fig = _figure(8, 5.5)
+    t, r = log.time_s[:n], rows(n)
+    with mpl.rc_context(STYLE):
+        fig = figure(8, 5.5)
         axes = fig.subplots(2, 1, sharex=True)
         for a, (ax, axis) in enumerate(zip(axes, ("x (forward)", "y (lateral)"))):
             _shade_double_support(ax, t, signals)
@@ -108,15 +65,15 @@ def zmp_vs_time(log: SimLog, signals: GaitSignals, path: Path | str) -> Path:
         axes[-1].set_xlabel("time (s)")
         handles, _ = axes[0].get_legend_handles_labels()
         axes[0].legend(handles=handles + [_double_support_patch()], loc="best", ncols=2)
-        return _save(fig, path)
+        return save(fig, path)
 
 
 def cog_vs_time(log: SimLog, signals: GaitSignals, path: Path | str) -> Path:
     """Whole-body centre of gravity x, y, z vs time."""
     n = _n(log)
-    t, r = log.time_s[:n], _rows(n)
-    with mpl.rc_context(_STYLE):
-        fig = _figure(8, 6)
+    t, r = log.time_s[:n], rows(n)
+    with mpl.rc_context(STYLE):
+        fig = figure(8, 6)
         axes = fig.subplots(3, 1, sharex=True)
         for a, (ax, label) in enumerate(zip(axes, ("x forward", "y lateral", "z vertical"))):
             _shade_double_support(ax, t, signals)
@@ -125,13 +82,13 @@ def cog_vs_time(log: SimLog, signals: GaitSignals, path: Path | str) -> Path:
         axes[0].set_title("Centre of gravity")
         axes[0].legend(handles=[_double_support_patch()], loc="best")
         axes[-1].set_xlabel("time (s)")
-        return _save(fig, path)
+        return save(fig, path)
 
 
 def _phase_bands(ax, t: np.ndarray, phase: np.ndarray, y0: float, height: float) -> None:
     dt = float(t[1] - t[0]) if t.size > 1 else 0.0
     for code in range(len(PHASE_NAMES)):
-        spans = [(t[a], t[b - 1] + dt - t[a]) for a, b, c in _runs(phase) if c == code]
+        spans = [(t[a], t[b - 1] + dt - t[a]) for a, b, c in runs(phase) if c == code]
         if spans:
             ax.broken_barh(spans, (y0, height), facecolors=PHASE_COLOR[code], lw=0)
 
@@ -140,14 +97,14 @@ def foot_switches(log: SimLog, signals: GaitSignals, path: Path | str) -> Path:
     """Basograph of each foot (closed switches summed and low-passed) over its phase bands and
     its raw loaded mask (any sphere, toe spheres included, above the threshold)."""
     n = _n(log)
-    t, r = log.time_s[:n], _rows(n)
-    with mpl.rc_context(_STYLE):
-        fig = _figure(8, 5)
+    t, r = log.time_s[:n], rows(n)
+    with mpl.rc_context(STYLE):
+        fig = figure(8, 5)
         axes = fig.subplots(2, 1, sharex=True)
         for s, (ax, side) in enumerate(zip(axes, SIDES)):
             _phase_bands(ax, t, signals.phase[:n, s], -0.45, 0.3)
             loaded = [(t[a], t[b - 1] - t[a] + (t[1] - t[0] if n > 1 else 0.0))
-                      for a, b, c in _runs(signals.foot_loaded[:n, s].astype(int)) if c]
+                      for a, b, c in runs(signals.foot_loaded[:n, s].astype(int)) if c]
             ax.broken_barh(loaded, (-0.13, 0.06), facecolors="0.15", lw=0, label="loaded (any sphere)")
             ax.step(t[r], signals.switch_closed[r, s].sum(axis=1), where="post", color="0.6", lw=0.8,
                     label="closed switches")
@@ -161,7 +118,7 @@ def foot_switches(log: SimLog, signals: GaitSignals, path: Path | str) -> Path:
         axes[0].legend(handles=handles + bands, loc="upper right", ncols=3)
         axes[0].set_title("Foot switches (basography) and gait phases")
         axes[-1].set_xlabel("time (s)")
-        return _save(fig, path)
+        return save(fig, path)
 
 
 def stance_footprints(log: SimLog, signals: GaitSignals) -> list[tuple[str, float, np.ndarray]]:
@@ -175,7 +132,7 @@ def stance_footprints(log: SimLog, signals: GaitSignals) -> list[tuple[str, floa
     out = []
     for s, side in enumerate(SIDES):
         mask = log.sphere_mask(side)
-        for a, b, stance in _runs((signals.phase[:n, s] != PHASE_S).astype(int)):
+        for a, b, stance in runs((signals.phase[:n, s] != PHASE_S).astype(int)):
             if not stance:
                 continue
             mid = (a + b - 1) // 2
@@ -191,7 +148,7 @@ def stance_footprints(log: SimLog, signals: GaitSignals) -> list[tuple[str, floa
 def zmp_path_top_view(log: SimLog, signals: GaitSignals, path: Path | str, *,
                       t_start_s: float | None = None, t_end_s: float | None = None) -> Path:
     """Save :func:`draw_zmp_path_top_view` to ``path``."""
-    return _save(draw_zmp_path_top_view(log, signals, t_start_s=t_start_s, t_end_s=t_end_s), path)
+    return save(draw_zmp_path_top_view(log, signals, t_start_s=t_start_s, t_end_s=t_end_s), path)
 
 
 def draw_zmp_path_top_view(log: SimLog, signals: GaitSignals, *, t_start_s: float | None = None,
@@ -207,10 +164,10 @@ def draw_zmp_path_top_view(log: SimLog, signals: GaitSignals, *, t_start_s: floa
     hi = t_end_s if t_end_s is not None else np.inf
     window = (t >= lo) & (t <= hi)
     idx = np.flatnonzero(window)
-    r = idx[_rows(idx.size)] if idx.size else idx
+    r = idx[rows(idx.size)] if idx.size else idx
     zmp, model, com = signals.zmp_contact_in_world_m, signals.zmp_model_in_world_m, signals.com_in_world_m
-    with mpl.rc_context(_STYLE):
-        fig = _figure(8, 4.5)
+    with mpl.rc_context(STYLE):
+        fig = figure(8, 4.5)
         ax = fig.subplots()
         for side, mid_t, poly in stance_footprints(log, signals):
             if not lo <= mid_t <= hi:
@@ -261,11 +218,11 @@ def _joint_types(log: SimLog) -> list[str]:
 def joint_angles(log: SimLog, signals: GaitSignals, path: Path | str) -> Path:
     """Joint angles in degrees, target (dashed) vs actual (solid), both sides, one panel per joint."""
     n = _n(log)
-    t, r = log.time_s[:n], _rows(n)
+    t, r = log.time_s[:n], rows(n)
     n_act = log.q_target_rad.shape[1]
     joints = _joint_types(log)
-    with mpl.rc_context(_STYLE):
-        fig = _figure(9, 9, top=1 - 0.6 / 9, hspace=0.45)
+    with mpl.rc_context(STYLE):
+        fig = figure(9, 9, top=1 - 0.6 / 9, hspace=0.45)
         axes, bottom, spare = _angle_grid(fig, joints)
         for ax, joint in zip(axes, joints):
             for side in SIDES:
@@ -280,16 +237,16 @@ def joint_angles(log: SimLog, signals: GaitSignals, path: Path | str) -> Path:
             ax.set_xlabel("time (s)")
         _grid_legend(axes, spare, ncols=2)
         fig.suptitle("Joint angles (clinical signs: flexion, adduction, internal rotation, dorsiflexion, inversion +)")
-        return _save(fig, path)
+        return save(fig, path)
 
 
 def torques(log: SimLog, signals: GaitSignals, path: Path | str) -> Path:
     """Joint torques in N·m, both sides, one panel per joint (the actuator requirement)."""
     n = _n(log)
-    t, r = log.time_s[:n], _rows(n)
+    t, r = log.time_s[:n], rows(n)
     joints = _joint_types(log)
-    with mpl.rc_context(_STYLE):
-        fig = _figure(9, 9, top=1 - 0.6 / 9, hspace=0.45)
+    with mpl.rc_context(STYLE):
+        fig = figure(9, 9, top=1 - 0.6 / 9, hspace=0.45)
         axes, bottom, spare = _angle_grid(fig, joints)
         for ax, joint in zip(axes, joints):
             for side in SIDES:
@@ -301,7 +258,7 @@ def torques(log: SimLog, signals: GaitSignals, path: Path | str) -> Path:
             ax.set_xlabel("time (s)")
         _grid_legend(axes, spare)
         fig.suptitle("Joint torques")
-        return _save(fig, path)
+        return save(fig, path)
 
 
 def write_standard_figures(out_dir: Path | str, log: SimLog, signals: GaitSignals, spec: BodySpec) -> list[Path]:
@@ -337,41 +294,41 @@ def comparison_overlay(runs: dict, out_dir: Path | str) -> list[Path]:
     colors = mpl.colormaps["tab10"].colors
     items = [(label, log, sig, colors[i % len(colors)]) for i, (label, (log, sig)) in enumerate(runs.items())]
     paths = []
-    with mpl.rc_context(_STYLE):
+    with mpl.rc_context(STYLE):
         lateral = (("zmp_y", "ZMP lateral position (from contacts)", "ZMP y (m)",
                     lambda sig: sig.zmp_contact_in_world_m[:, 1]),
                    ("cog_y", "CoG lateral position", "CoG y (m)", lambda sig: sig.com_in_world_m[:, 1]))
         for name, title, ylabel, values in lateral:
-            fig = _figure(8, 3.5)
+            fig = figure(8, 3.5)
             ax = fig.subplots()
             for label, log, sig, color in items:
                 n = _n(log)
-                r = _rows(n)
+                r = rows(n)
                 ax.plot(log.time_s[r], values(sig)[r], color=color, label=label)
             ax.set_xlabel("time (s)")
             ax.set_ylabel(ylabel)
             ax.set_title(title)
             ax.legend(loc="best")
-            paths.append(_save(fig, out_dir / f"comparison_{name}.png"))
+            paths.append(save(fig, out_dir / f"comparison_{name}.png"))
 
-        fig = _figure(8, 5)
+        fig = figure(8, 5)
         axes = fig.subplots(2, 1, sharex=True)
         for s, (ax, side) in enumerate(zip(axes, SIDES)):
             for label, log, sig, color in items:
-                r = _rows(_n(log))
+                r = rows(_n(log))
                 ax.plot(log.time_s[r], sig.basograph[r, s], color=color, label=label)
             ax.set_ylabel(f"{SIDE_WORD[side]} basograph (-)")
         axes[0].set_title("Foot switches (basograph)")
         axes[0].legend(loc="upper right")
         axes[-1].set_xlabel("time (s)")
-        paths.append(_save(fig, out_dir / "comparison_foot_switches.png"))
+        paths.append(save(fig, out_dir / "comparison_foot_switches.png"))
 
         joints = _joint_types(items[0][1]) if items else []
-        fig = _figure(9, 9, top=1 - 0.6 / 9, hspace=0.45)
+        fig = figure(9, 9, top=1 - 0.6 / 9, hspace=0.45)
         axes, bottom, spare = _angle_grid(fig, joints) if joints else ([], [], None)
         for ax, joint in zip(axes, joints):
             for label, log, sig, color in items:
-                r = _rows(_n(log))
+                r = rows(_n(log))
                 for side, ls in (("l", "-"), ("r", "--")):
                     j = log.joint_index(f"{side}_{joint}")
                     ax.plot(log.time_s[r], np.degrees(log.q_rad[r, j]), color=color, ls=ls,
@@ -383,5 +340,5 @@ def comparison_overlay(runs: dict, out_dir: Path | str) -> list[Path]:
         if joints:
             _grid_legend(axes, spare, ncols=2)
         fig.suptitle("Joint angles (actual; left solid, right dashed)")
-        paths.append(_save(fig, out_dir / "comparison_joint_angles.png"))
+        paths.append(save(fig, out_dir / "comparison_joint_angles.png"))
     return paths

@@ -37,9 +37,11 @@ import rerun as rr
 import rerun.blueprint as rrb
 from scipy.spatial import ConvexHull, QhullError
 
+from gaitlab.analysis.runs import run_starts
 from gaitlab.analysis.signals import PHASE_LABELS, PHASE_NAMES, GaitSignals
 from gaitlab.errors import GaitlabError, InputError
 from gaitlab.model.body import SIDES, SWITCHES, BodySpec
+from gaitlab.output.style import PHASE_RGB, SIDE_RGB, SIDE_RGB_LIGHT, SIDE_WORD, STATE_RGB
 from gaitlab.simlog import SimLog
 
 APPLICATION_ID = "gaitlab"
@@ -50,18 +52,10 @@ CONTACT_FORCE_N = 1.0
 #: Length of the normal-force arrows per newton (m/N).
 ARROW_M_PER_N = 0.0005
 
-_SIDE_WORD = {"l": "left", "r": "right"}
-_SIDE_RGB = {"l": (31, 119, 180), "r": (214, 39, 40)}
-_SIDE_RGB_LIGHT = {"l": (150, 190, 230), "r": (240, 150, 150)}
-#: Phase colours, in PHASE_NAMES order (S, H, F, P).
-_PHASE_RGB = ((170, 170, 170), (230, 85, 13), (49, 163, 84), (117, 107, 177))
-#: Colours of the extra state lanes' values (matplotlib's tab10).
-_STATE_RGB = ((31, 119, 180), (255, 127, 14), (44, 160, 44), (214, 39, 40), (148, 103, 189),
-              (140, 86, 75), (227, 119, 194), (127, 127, 127), (188, 189, 34), (23, 190, 207))
 _SKIN, _JOINT, _FOOT = (217, 184, 140), (89, 115, 191), (64, 64, 64)
 
 
-def _rgba(rgb, alpha: int = 255) -> int:
+def rgba(rgb, alpha: int = 255) -> int:
     """0xRRGGBBAA of an (r, g, b) 0-255 colour."""
     r, g, b = rgb
     return (r << 24) | (g << 16) | (b << 8) | alpha
@@ -69,7 +63,7 @@ def _rgba(rgb, alpha: int = 255) -> int:
 
 def _colors(rgbs, alpha: int = 255) -> np.ndarray:
     """(k,) uint32 0xRRGGBBAA colours (the dtype tells rerun they are packed)."""
-    return np.array([_rgba(c, alpha) for c in rgbs], dtype=np.uint32)
+    return np.array([rgba(c, alpha) for c in rgbs], dtype=np.uint32)
 
 
 class _Writer:
@@ -112,7 +106,7 @@ class _Writer:
         codes = np.asarray(codes)[: self.n]
         self.stream.log(entity, rr.StateConfiguration(values=list(values), labels=list(labels),
                                                       colors=_colors(colors)), static=True)
-        change = np.flatnonzero(np.r_[True, codes[1:] != codes[:-1]]) if codes.size else np.zeros(0, int)
+        change = run_starts(codes)
         states = np.asarray(values, dtype=object)[codes[change]]
         lookup = dict(zip(change.tolist(), states.tolist()))
         self.send(entity, change, lambda rows: rr.StateChange.columns(state=[lookup[r] for r in rows.tolist()]))
@@ -182,10 +176,10 @@ def _log_time_series(w: _Writer, log: SimLog, signals: GaitSignals) -> None:
     w.series("plots/zmp_margin_m", signals.zmp_margin_m[:n], ["ZMP margin"], [(0, 0, 0)])
     w.series("plots/normal_force_n",
              np.column_stack([signals.foot_normal_force_n[:n], signals.total_normal_force_n[:n]]),
-             ["left", "right", "total"], [_SIDE_RGB["l"], _SIDE_RGB["r"], (0, 0, 0)])
-    w.series("plots/basograph", signals.basograph[:n], ["left", "right"], [_SIDE_RGB[s] for s in SIDES])
+             ["left", "right", "total"], [SIDE_RGB["l"], SIDE_RGB["r"], (0, 0, 0)])
+    w.series("plots/basograph", signals.basograph[:n], ["left", "right"], [SIDE_RGB[s] for s in SIDES])
     for s, side in enumerate(SIDES):
-        w.series(f"plots/switches/{_SIDE_WORD[side]}", signals.switch_closed[:n, s].astype(float),
+        w.series(f"plots/switches/{SIDE_WORD[side]}", signals.switch_closed[:n, s].astype(float),
                  [f"{side} {sw}" for sw in SWITCHES], [(230, 85, 13), (49, 163, 84), (117, 107, 177)])
     n_act = log.q_target_rad.shape[1]
     for joint in _joint_types(log.joint_names):
@@ -195,14 +189,14 @@ def _log_time_series(w: _Writer, log: SimLog, signals: GaitSignals) -> None:
             if j < n_act:
                 angles.append(log.q_target_rad[:n, j])
                 angle_names.append(f"{side}_{joint} target")
-                colors.append(_SIDE_RGB_LIGHT[side])
+                colors.append(SIDE_RGB_LIGHT[side])
             angles.append(log.q_rad[:n, j])
             angle_names.append(f"{side}_{joint} actual")
-            colors.append(_SIDE_RGB[side])
+            colors.append(SIDE_RGB[side])
             torques.append(log.torque_nm[:n, j])
         w.series(f"plots/joint_angle_deg/{joint}", np.degrees(np.column_stack(angles)), angle_names, colors)
         w.series(f"plots/torque_nm/{joint}", np.column_stack(torques), [f"{s}_{joint}" for s in SIDES],
-                 [_SIDE_RGB[s] for s in SIDES])
+                 [SIDE_RGB[s] for s in SIDES])
     if log.rig:
         w.series("plots/rig_moment_nm", log.rig_moment_nm[:n], ["Mx", "My", "Mz"],
                  [(214, 39, 40), (44, 160, 44), (31, 119, 180)])
@@ -216,13 +210,13 @@ def _joint_types(joint_names) -> list[str]:
 def _log_states(w: _Writer, signals: GaitSignals, extra_states: dict | None) -> None:
     labels = [f"{name} {label}" for name, label in zip(PHASE_NAMES, PHASE_LABELS)]
     for s, side in enumerate(SIDES):
-        w.states(f"phases/{_SIDE_WORD[side]}", signals.phase[: w.n, s], PHASE_NAMES, labels, _PHASE_RGB)
+        w.states(f"phases/{SIDE_WORD[side]}", signals.phase[: w.n, s], PHASE_NAMES, labels, PHASE_RGB)
     for name, values in (extra_states or {}).items():
         values = np.asarray(values)
         if values.shape[:1] != (w.n,):
             raise InputError(f"extra_states[{name!r}]: needs one value per step ({w.n}), got shape {values.shape}")
         unique, codes = np.unique(values.astype(str), return_inverse=True)
-        palette = [_STATE_RGB[i % len(_STATE_RGB)] for i in range(len(unique))]
+        palette = [STATE_RGB[i % len(STATE_RGB)] for i in range(len(unique))]
         w.states(f"states/{name}", codes, unique.tolist(), unique.tolist(), palette)
 
 
@@ -239,7 +233,7 @@ def _log_world(w: _Writer, log: SimLog, signals: GaitSignals, spec: BodySpec, ro
     n_s = len(log.sphere_names)
     force = log.sphere_normal_force_n
     loaded = force > CONTACT_FORCE_N
-    touching, free = _rgba((220, 30, 30)), _rgba((150, 150, 150), 160)
+    touching, free = rgba((220, 30, 30)), rgba((150, 150, 150), 160)
     stream.log("world/contact/spheres", rr.Points3D.from_fields(radii=[log.sphere_radius_m]), static=True)
     w.send("world/contact/spheres", rows, lambda r: rr.Points3D.columns(
         positions=log.sphere_center_in_world_m[r].reshape(-1, 3),
@@ -266,7 +260,7 @@ def _log_world(w: _Writer, log: SimLog, signals: GaitSignals, spec: BodySpec, ro
     if not log.rig:
         points("world/contact/zmp_model", zmp(signals.zmp_model_in_world_m), (127, 127, 127), 0.008)
     for s, side in enumerate(SIDES):
-        points(f"world/contact/cop_{_SIDE_WORD[side]}", zmp(signals.cop_in_world_m[:, s]), _SIDE_RGB[side], 0.008)
+        points(f"world/contact/cop_{SIDE_WORD[side]}", zmp(signals.cop_in_world_m[:, s]), SIDE_RGB[side], 0.008)
     com = signals.com_in_world_m
     points("world/com", com, (44, 160, 44), 0.025)
     points("world/com_ground", np.column_stack([com[:, :2], np.full(len(com), lift)]), (44, 160, 44), 0.01)
@@ -294,7 +288,7 @@ def _ground_grid(stream: rr.RecordingStream, log: SimLog, spacing_m: float = 0.5
 def default_blueprint(log: SimLog, extra_states: dict | None = None) -> rrb.Blueprint:
     """The layout embedded in the recording: 3D view and state lanes left, time series tabs right."""
     ts = rrb.TimeSeriesView
-    words = [_SIDE_WORD[s] for s in SIDES]
+    words = [SIDE_WORD[s] for s in SIDES]
     zmp = rrb.Vertical(ts(name="ZMP x (m)", contents=["plots/zmp_x_m", "plots/com_x_m"]),
                        ts(name="ZMP y (m)", contents=["plots/zmp_y_m", "plots/com_y_m"]),
                        ts(name="ZMP margin to support polygon (m)", contents=["plots/zmp_margin_m"]), name="ZMP")

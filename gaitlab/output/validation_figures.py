@@ -20,7 +20,7 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 
 from gaitlab.model.body import SIDES
-from gaitlab.output.figures import SIDE_COLOR, SIDE_WORD, _STYLE, _figure, _rows, _save
+from gaitlab.output.style import SIDE_COLOR, SIDE_WORD, STYLE, figure, rows, save
 
 VGRF_FIGURE = "validation_vgrf.png"
 _MARKER = {"heel_strike": "o", "toe_off": "s"}
@@ -49,11 +49,11 @@ def vgrf_figure(path: Path | str, sim_time_s, sim_force_n: dict, plate_time_s, p
     pad = 0.02 * (hi - lo)
     in_sim = np.flatnonzero((ts >= lo - pad) & (ts <= hi + pad))
     in_plate = np.flatnonzero((tp >= lo - pad) & (tp <= hi + pad))
-    rs, rp = in_sim[_rows(in_sim.size)], in_plate[_rows(in_plate.size)]
+    rs, rp = in_sim[rows(in_sim.size)], in_plate[rows(in_plate.size)]
     threshold_bw = {"plates": result["threshold_n"] / body_weight_plates_n,
                     "sim": result["threshold_n"] / body_weight_sim_n}
-    with mpl.rc_context(_STYLE):
-        fig = _figure(8, 6.2, top=1 - 0.85 / 6.2, bottom=1.05 / 6.2, hspace=0.12)
+    with mpl.rc_context(STYLE):
+        fig = figure(8, 6.2, top=1 - 0.85 / 6.2, bottom=1.05 / 6.2, hspace=0.12)
         axes = fig.subplots(2, 1, sharex=True, sharey=True)
         for ax, side in zip(axes, SIDES):
             ax.axvspan(lo - pad, a, color="0.5", alpha=0.18, lw=0)
@@ -102,7 +102,7 @@ def vgrf_figure(path: Path | str, sim_time_s, sim_force_n: dict, plate_time_s, p
             f"{result['events_missed']} missed, {result['events_extra']} extra\n"
             f"RMS difference {_fmt(result['vgrf_rms_bw'], '.3f', ' BW')}; double support "
             f"{_fmt(ds['sim'], '.0f', ' %')} sim, {_fmt(ds['plates'], '.0f', ' %')} plates", fontsize=10)
-        return _save(fig, path)
+        return save(fig, path)
 
 
 def _fmt_peak(result: dict) -> float:

@@ -32,12 +32,14 @@ from scipy.spatial.transform import Rotation
 
 from gaitlab.analysis.signals import GaitSignals
 from gaitlab.model.body import SIDES
-from gaitlab.output.figures import SIDE_COLOR, SIDE_WORD, _STYLE, _figure, _rows, _runs, _save, stance_footprints
+from gaitlab.analysis.runs import runs
+from gaitlab.output.figures import stance_footprints
+from gaitlab.output.style import SIDE_COLOR, SIDE_WORD, STYLE, figure, rows, save
 from gaitlab.simlog import SimLog
 
 #: Longest stretch of walk (m, along x) drawn in one row of the top views.
 TOP_VIEW_ROW_M = 1.6
-PLAN_STYLE = {"color": "k", "ls": "--", "lw": 0.9}
+PLANSTYLE = {"color": "k", "ls": "--", "lw": 0.9}
 
 
 def robot_soles_in_world_m(log: SimLog, ankle_height_m: float) -> np.ndarray:
@@ -66,7 +68,7 @@ def sphere_layout_in_foot_m(log: SimLog, side: str, ankle_height_m: float) -> np
 def _support_bands(ax, t: np.ndarray, support: np.ndarray) -> None:
     """Shade the plan's single-support intervals by the support foot's colour."""
     dt = float(t[1] - t[0]) if t.size > 1 else 0.0
-    for a, b, code in _runs(support):
+    for a, b, code in runs(support):
         if code >= 0:
             ax.axvspan(t[a], t[b - 1] + dt, color=SIDE_COLOR[SIDES[code]], alpha=0.08, lw=0)
 
@@ -82,32 +84,32 @@ def _n(plan, log: SimLog) -> int:
 def cog_against_plan(plan, log: SimLog, signals: GaitSignals, path: Path | str) -> Path:
     """CoG x and y against time: robot, plan, and the plan's support point (ZMP reference)."""
     n = _n(plan, log)
-    t, r = log.time_s[:n], _rows(n)
-    with mpl.rc_context(_STYLE):
-        fig = _figure(8, 5.5)
+    t, r = log.time_s[:n], rows(n)
+    with mpl.rc_context(STYLE):
+        fig = figure(8, 5.5)
         axes = fig.subplots(2, 1, sharex=True)
         for a, (ax, label) in enumerate(zip(axes, ("x forward", "y lateral"))):
             _support_bands(ax, t, plan.support[:n])
             ax.plot(t[r], plan.zmp_reference_in_world_m[r, a], color="0.55", lw=0.8, label="plan: ZMP reference")
-            ax.plot(t[r], plan.com_plan_in_world_m[r, a], **PLAN_STYLE, label="plan: CoG")
+            ax.plot(t[r], plan.com_plan_in_world_m[r, a], **PLANSTYLE, label="plan: CoG")
             ax.plot(t[r], signals.com_in_world_m[r, a], color="tab:green", label="robot: CoG")
             ax.set_ylabel(f"{label} (m)")
         axes[0].set_title(f"Centre of gravity against the {plan.pattern} plan")
         axes[-1].set_xlabel("time (s)")
         handles, _ = axes[0].get_legend_handles_labels()  # x rises left to right: upper left is free
         axes[0].legend(handles=handles + _support_patches(), loc="upper left", ncols=2)
-        return _save(fig, path)
+        return save(fig, path)
 
 
 def tracking(plan, log: SimLog, signals: GaitSignals, path: Path | str) -> Path:
     """Plan against robot: CoG error (mm), sole heights (mm) and sole x (m) of both feet."""
     n = _n(plan, log)
-    t, r = log.time_s[:n], _rows(n)
+    t, r = log.time_s[:n], rows(n)
     soles = robot_soles_in_world_m(log, plan.parameters["ankle_height_m"])
     planned = plan.foot_position_in_world_m[:n]
     error_mm = 1000 * (signals.com_in_world_m[:n] - plan.com_plan_in_world_m[:n])
-    with mpl.rc_context(_STYLE):
-        fig = _figure(8, 7.5)
+    with mpl.rc_context(STYLE):
+        fig = figure(8, 7.5)
         axes = fig.subplots(3, 1, sharex=True)
         for ax in axes:
             _support_bands(ax, t, plan.support[:n])
@@ -130,19 +132,19 @@ def tracking(plan, log: SimLog, signals: GaitSignals, path: Path | str) -> Path:
         axes[2].legend(handles=axes[2].get_legend_handles_labels()[0] + _support_patches(), loc="upper left", ncols=3)
         axes[0].set_title(f"Plan ({plan.pattern}) against the robot: CoG and feet")
         axes[-1].set_xlabel("time (s)")
-        return _save(fig, path)
+        return save(fig, path)
 
 
 def _top_view_axes(x_lo: float, x_hi: float, y_lo: float, y_hi: float, title: str):
     """A column of equal-aspect x–y panels, each at most TOP_VIEW_ROW_M long, filling the width."""
-    rows = max(1, int(np.ceil((x_hi - x_lo) / TOP_VIEW_ROW_M - 1e-9)))
-    edges = np.linspace(x_lo, x_hi, rows + 1)
+    n_rows = max(1, int(np.ceil((x_hi - x_lo) / TOP_VIEW_ROW_M - 1e-9)))
+    edges = np.linspace(x_lo, x_hi, n_rows + 1)
     width_in, left_in, right_in, gap_in, top_in, bottom_in = 10.0, 0.8, 0.2, 0.45, 0.4, 1.0
     panel_in = (width_in - left_in - right_in) * (y_hi - y_lo) / (edges[1] - edges[0])
-    height_in = top_in + bottom_in + rows * panel_in + (rows - 1) * gap_in
-    fig = _figure(width_in, height_in, left=left_in / width_in, right=1 - right_in / width_in,
-                  bottom=bottom_in / height_in, top=1 - top_in / height_in, hspace=gap_in / panel_in)
-    axes = fig.subplots(rows, 1, squeeze=False)[:, 0]
+    height_in = top_in + bottom_in + n_rows * panel_in + (n_rows - 1) * gap_in
+    fig = figure(width_in, height_in, left=left_in / width_in, right=1 - right_in / width_in,
+                 bottom=bottom_in / height_in, top=1 - top_in / height_in, hspace=gap_in / panel_in)
+    axes = fig.subplots(n_rows, 1, squeeze=False)[:, 0]
     for ax, a, b in zip(axes, edges[:-1], edges[1:]):
         ax.set_xlim(a, b)
         ax.set_ylim(y_lo, y_hi)
@@ -156,11 +158,11 @@ def _top_view_axes(x_lo: float, x_hi: float, y_lo: float, y_hi: float, title: st
 def feet_trajectories(plan, log: SimLog, signals: GaitSignals, path: Path | str) -> Path:
     """Sole trajectories of both feet, robot against plan: side view (x–z, mm) and top view (x–y)."""
     n = _n(plan, log)
-    r = _rows(n)
+    r = rows(n)
     soles = robot_soles_in_world_m(log, plan.parameters["ankle_height_m"])
     planned = plan.foot_position_in_world_m[:n]
-    with mpl.rc_context(_STYLE):
-        fig = _figure(10, 6.5, hspace=0.4)
+    with mpl.rc_context(STYLE):
+        fig = figure(10, 6.5, hspace=0.4)
         side_ax, top_ax = fig.subplots(2, 1)
         for k, side in enumerate(SIDES):
             c = SIDE_COLOR[side]
@@ -182,13 +184,13 @@ def feet_trajectories(plan, log: SimLog, signals: GaitSignals, path: Path | str)
         y_lo, y_hi = np.min(holds[:, 1]), np.max(holds[:, 1])
         top_ax.set_ylim(y_lo - 0.12, y_hi + 0.12)
         top_ax.legend(loc="upper left", ncols=5)
-        return _save(fig, path)
+        return save(fig, path)
 
 
 def zmp_top_view(plan, log: SimLog, signals: GaitSignals, path: Path | str) -> Path:
     """ZMP and CoG paths over the planned (outlines) and actual (filled) footprints, from above."""
     n = _n(plan, log)
-    r = _rows(n)
+    r = rows(n)
     ankle_height = plan.parameters["ankle_height_m"]
     layout = {side: sphere_layout_in_foot_m(log, side, ankle_height) for side in SIDES}
     holds, sides = plan.footholds_in_world_m, plan.foothold_sides
@@ -199,7 +201,7 @@ def zmp_top_view(plan, log: SimLog, signals: GaitSignals, path: Path | str) -> P
     xs = np.concatenate([[p[0] + layout[s][:, 0].min(), p[0] + layout[s][:, 0].max()] for s, p in planned_prints])
     zmp, com = signals.zmp_contact_in_world_m, signals.com_in_world_m
     ref, plan_com = plan.zmp_reference_in_world_m, plan.com_plan_in_world_m
-    with mpl.rc_context(_STYLE):
+    with mpl.rc_context(STYLE):
         y = np.concatenate([holds[:, 1], initial[:, 1]])
         fig, axes = _top_view_axes(float(xs.min()) - 0.03, float(xs.max()) + 0.03, float(y.min()) - 0.08,
                                    float(y.max()) + 0.08, f"ZMP over the footprints, top view ({plan.pattern} plan)")
@@ -210,19 +212,19 @@ def zmp_top_view(plan, log: SimLog, signals: GaitSignals, path: Path | str) -> P
                 ax.add_patch(Polygon(layout[side] + p, closed=True, fill=False, edgecolor=SIDE_COLOR[side],
                                      lw=0.8, ls="--"))
             ax.plot(ref[r, 0], ref[r, 1], color="0.55", lw=0.8)
-            ax.plot(plan_com[r, 0], plan_com[r, 1], **PLAN_STYLE)
+            ax.plot(plan_com[r, 0], plan_com[r, 1], **PLANSTYLE)
             ax.plot(zmp[r, 0], zmp[r, 1], color="k", lw=0.9)
             ax.plot(com[r, 0], com[r, 1], color="tab:green", lw=1.1)
         handles = [Line2D([], [], color="k", lw=0.9, label="robot: ZMP (contacts)"),
                    Line2D([], [], color="tab:green", lw=1.1, label="robot: CoG"),
                    Line2D([], [], color="0.55", lw=0.8, label="plan: ZMP reference"),
-                   Line2D([], [], **PLAN_STYLE, label="plan: CoG")]
+                   Line2D([], [], **PLANSTYLE, label="plan: CoG")]
         handles += [Patch(facecolor=SIDE_COLOR[s], alpha=0.3, label=f"{SIDE_WORD[s]} footprint (robot)")
                     for s in SIDES]
         handles += [Patch(fill=False, edgecolor=SIDE_COLOR[s], ls="--", label=f"{SIDE_WORD[s]} footprint (plan)")
                     for s in SIDES]
         fig.legend(handles=handles, loc="lower center", ncols=4, frameon=False)
-        return _save(fig, path)
+        return save(fig, path)
 
 
 #: Colours of the measured gait phases (swing, heel strike, foot flat, push-off) in :func:`zmp_against_plan`.
@@ -239,14 +241,14 @@ def zmp_against_plan(plan, log: SimLog, signals: GaitSignals, path: Path | str,
     """
     from gaitlab.analysis.signals import PHASE_LABELS
     n = _n(plan, log)
-    t, r = log.time_s[:n], _rows(n)
+    t, r = log.time_s[:n], rows(n)
     planned = plan.zmp_plan_in_world_m if planned_zmp_in_world_m is None else planned_zmp_in_world_m
-    with mpl.rc_context(_STYLE):
-        fig = _figure(8, 7)
+    with mpl.rc_context(STYLE):
+        fig = figure(8, 7)
         axes = fig.subplots(3, 1, sharex=True, gridspec_kw={"height_ratios": [3, 3, 1.4]})
         for a, (ax, label) in enumerate(zip(axes[:2], ("x forward", "y lateral"))):
             _support_bands(ax, t, plan.support[:n])
-            ax.plot(t[r], planned[r, a], **PLAN_STYLE, label="plan: ZMP")
+            ax.plot(t[r], planned[r, a], **PLANSTYLE, label="plan: ZMP")
             ax.plot(t[r], signals.zmp_contact_in_world_m[r, a], color="tab:red", lw=0.8, label="robot: ZMP")
             ax.set_ylabel(f"{label} (m)")
         error = np.linalg.norm(signals.zmp_contact_in_world_m[:n] - planned[:n], axis=1)
@@ -257,11 +259,11 @@ def zmp_against_plan(plan, log: SimLog, signals: GaitSignals, path: Path | str,
         lanes = axes[2]
         dt = float(t[1] - t[0]) if n > 1 else 0.0
         for k, side in enumerate(SIDES):
-            for a, b, code in _runs(signals.phase[:n, k]):
+            for a, b, code in runs(signals.phase[:n, k]):
                 if code > 0:
                     lanes.axvspan(t[a], t[b - 1] + dt, ymin=0.55 - 0.5 * k, ymax=0.95 - 0.5 * k,
                                   color=PHASE_COLORS[code], lw=0)
-        for a, b, code in _runs(plan.support[:n]):
+        for a, b, code in runs(plan.support[:n]):
             if code < 0 and np.all(np.asarray(plan.phase[a:b]).astype(str) == "double"):
                 lanes.axvspan(t[a], t[b - 1] + dt, color="none", hatch="///", ec="0.5", lw=0)
         lanes.set_yticks([0.75, 0.25], [SIDE_WORD[s] for s in SIDES])
@@ -270,7 +272,7 @@ def zmp_against_plan(plan, log: SimLog, signals: GaitSignals, path: Path | str,
                      + [Patch(facecolor="none", hatch="///", ec="0.5", label="plan: double support")],
                      loc="upper left", ncols=4, fontsize="small")
         lanes.set_xlabel("time (s)")
-        return _save(fig, path)
+        return save(fig, path)
 
 
 def write_walk_figures(folder: Path | str, plan, log: SimLog, signals: GaitSignals,

@@ -1,0 +1,75 @@
+"""The lab's plot style, shared by every figure module and the rerun recording.
+
+Matplotlib side (:mod:`gaitlab.output.figures`, :mod:`~gaitlab.output.walk_figures`,
+:mod:`~gaitlab.output.validation_figures`): :data:`STYLE` (rc parameters), :func:`figure`
+(a Figure with fixed margins), :func:`rows` (decimation to ``MAX_POINTS``), :func:`save`
+(atomic PNG at ``DPI``) and the colours of the sides and phases.
+
+Viewer side (:mod:`gaitlab.output.record`; :mod:`gaitlab.output.viewcheck` looks for
+these colours in screenshots): the same colours as 0–255 RGB triples. ``SIDE_COLOR`` is
+matplotlib's ``tab:blue`` / ``tab:red``, which are :data:`SIDE_RGB`.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from matplotlib.colors import to_hex
+from matplotlib.figure import Figure
+
+from gaitlab.analysis.signals import SIDE_WORD
+from gaitlab.output.rundir import atomic_path
+
+DPI = 150
+#: Lines are decimated to at most this many samples (:func:`rows`).
+MAX_POINTS = 4000
+
+#: Side colours, 0–255 RGB (matplotlib's tab:blue and tab:red).
+SIDE_RGB = {"l": (31, 119, 180), "r": (214, 39, 40)}
+#: Lighter side colours (the recording's joint-angle targets).
+SIDE_RGB_LIGHT = {"l": (150, 190, 230), "r": (240, 150, 150)}
+#: Side colours for matplotlib.
+SIDE_COLOR = {s: to_hex(np.divide(rgb, 255)) for s, rgb in SIDE_RGB.items()}
+#: Phase band colours of the figures in PHASE_NAMES order (S, H, F, P).
+PHASE_COLOR = ("0.85", "tab:orange", "tab:green", "tab:purple")
+#: Phase colours of the recording's state lanes, 0–255 RGB, in PHASE_NAMES order (S, H, F, P).
+PHASE_RGB = ((170, 170, 170), (230, 85, 13), (49, 163, 84), (117, 107, 177))
+#: Colours of the recording's extra state lanes' values (matplotlib's tab10), 0–255 RGB.
+STATE_RGB = ((31, 119, 180), (255, 127, 14), (44, 160, 44), (214, 39, 40), (148, 103, 189),
+             (140, 86, 75), (227, 119, 194), (127, 127, 127), (188, 189, 34), (23, 190, 207))
+
+#: matplotlib rc parameters of every figure (``with mpl.rc_context(STYLE):``).
+STYLE = {
+    "font.size": 9, "axes.titlesize": 10, "axes.labelsize": 9, "legend.fontsize": 8,
+    "axes.grid": True, "grid.alpha": 0.35, "grid.linewidth": 0.6, "lines.linewidth": 1.1,
+    "axes.spines.top": False, "axes.spines.right": False, "savefig.dpi": DPI,
+}
+
+
+def rows(n: int, max_points: int = MAX_POINTS) -> np.ndarray:
+    """Indices of every k-th row so that at most ``max_points`` remain (the last row included)."""
+    k = max(1, int(np.ceil(n / max_points)))
+    out = np.arange(0, n, k)
+    return out if n == 0 or out[-1] == n - 1 else np.r_[out, n - 1]
+
+
+def save(fig: Figure, path: Path | str) -> Path:
+    """Write ``fig`` as a PNG at :data:`DPI` to ``path`` (atomically, parents created); returns the path."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, format="png", dpi=DPI)
+    return path
+
+
+def figure(width_in: float, height_in: float, **margins) -> Figure:
+    """A figure with fixed margins (fractions; matplotlib's layout engines cost ~0.15 s per figure)."""
+    fig = Figure(figsize=(width_in, height_in), dpi=DPI)
+    fig.subplots_adjust(**({"left": 0.8 / width_in, "right": 1 - 0.2 / width_in, "bottom": 0.5 / height_in,
+                            "top": 1 - 0.35 / height_in, "hspace": 0.15, "wspace": 0.25} | margins))
+    return fig
+
+
+__all__ = ["DPI", "MAX_POINTS", "PHASE_COLOR", "PHASE_RGB", "SIDE_COLOR", "SIDE_RGB", "SIDE_RGB_LIGHT",
+           "SIDE_WORD", "STATE_RGB", "STYLE", "figure", "rows", "save"]
