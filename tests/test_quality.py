@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from gaitlab.analysis.quality import CONTACT_THRESHOLD_BW, SHORT_RUN_MS, THRESHOLDS, quality
+from gaitlab.analysis.quality import FOOT_LOADED_BW, SHORT_RUN_MS, THRESHOLDS, quality
 from gaitlab.model.body import ACTUATED_JOINTS
 
 DT = 0.001
@@ -95,7 +95,7 @@ def test_spurious_contacts_count_short_runs_away_from_the_ends():
     assert _run(n=2000, feet=feet)["spurious_contacts"] == 0
     # a blip below the contact threshold (2 % of body weight) is no contact
     feet = _walking_feet()
-    feet[1400:1420, 0] = 0.9 * CONTACT_THRESHOLD_BW * WEIGHT
+    feet[1400:1420, 0] = 0.9 * FOOT_LOADED_BW * WEIGHT
     assert _run(n=2000, feet=feet)["spurious_contacts"] == 0
     # 50 ms is a real run; 49 ms is not
     for length, count in ((int(SHORT_RUN_MS), 0), (int(SHORT_RUN_MS) - 1, 1)):

@@ -227,7 +227,7 @@ def test_values_and_timelines_match_the_log(walk, recording):
     # spheres: 16 per row, coloured red exactly where the log's normal force exceeds the threshold
     steps_s, colors = _column(chunks, "/world/contact/spheres", "Points3D:colors")
     touching = np.array(colors) == record.rgba((220, 30, 30))
-    assert np.array_equal(touching, log.sphere_normal_force_n[steps_s] > record.CONTACT_FORCE_N)
+    assert np.array_equal(touching, log.sphere_normal_force_n[steps_s] > record.contact_force_n(log, signals))
 
 
 def test_failure_midway_leaves_a_recording_that_verifies(walk, tmp_path, monkeypatch):

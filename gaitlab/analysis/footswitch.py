@@ -24,31 +24,13 @@ import numpy as np
 import pandas as pd
 from scipy.signal import butter, sosfiltfilt
 
+from gaitlab.analysis.params import (  # noqa: F401 (FORCE_THRESHOLD_BW: re-exported)
+    BASOGRAPH_ORDER, CONTACT_DEBOUNCE_MS, CUTOFF_HZ, DEBOUNCE_MS, FORCE_THRESHOLD_BW,
+)
 from gaitlab.analysis.runs import run_ids, run_lengths
 from gaitlab.analysis.signals import PHASE_F, PHASE_H, PHASE_P, PHASE_S
 from gaitlab.errors import InputError
 from gaitlab.model.body import SIDES, SWITCHES
-
-#: Default sphere threshold as a fraction of body weight: 1.05 % BW, i.e. 10.0 N for Wilson
-#: (96.8 kg, the former absolute default), 4.1 N at 40 kg, 12.4 N at 120 kg. A switch sphere of
-#: a standing foot carries ~4–9 % BW (16 spheres, more under the heel); 1 % BW is clear of the
-#: residual and contact-margin forces of a lifting foot yet closes early in loading, like a
-#: commercial footswitch (a few N to ~20 N for an adult).
-FORCE_THRESHOLD_BW = 0.0105
-
-#: Default basograph low-pass cutoff, Hz: removes the ms contact chatter while keeping
-#: switch transitions sharp (a 2nd-order filter at 20 Hz rises in ~10 ms).
-CUTOFF_HZ = 20.0
-
-#: Default debounce of the sub-phases H/F/P inside a stance, ms: shorter than a real
-#: heel-only or push-off phase (tens of ms) and longer than contact chatter (a few ms).
-DEBOUNCE_MS = 20.0
-
-#: Default debounce of loaded vs swing, ms: a gap in a contact or a contact in swing shorter
-#: than this is a bounce, chatter or a tap (the simulated replays show landing bounces and
-#: push-off gaps of 11–20 ms and 16–18 ms taps before landing); a real stance or swing lasts
-#: hundreds of ms.
-CONTACT_DEBOUNCE_MS = 30.0
 
 #: Foot regions of :func:`sphere_regions`, in index order.
 REGIONS = ("heel", "mid_met", "toe")
@@ -143,7 +125,8 @@ def region_loaded(sphere_normal_force_n: np.ndarray, sphere_side: np.ndarray, sp
     return loaded
 
 
-def basograph(closed: np.ndarray, dt_s: float, cutoff_hz: float = CUTOFF_HZ, order: int = 2) -> np.ndarray:
+def basograph(closed: np.ndarray, dt_s: float, cutoff_hz: float = CUTOFF_HZ,
+              order: int = BASOGRAPH_ORDER) -> np.ndarray:
     """The thesis's basograph: closed switches of each foot summed (0–3), low-passed.
 
     Zero-phase Butterworth (``scipy.signal.sosfiltfilt``, offline); logs shorter than the

@@ -2,64 +2,42 @@
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from gaitlab.analysis import com, footswitch, gait, support, zmp
+from gaitlab.analysis.params import SPHERE_CONTACT_BW, SUPPORT_TOLERANCE_M, AnalysisParams
 from gaitlab.analysis.signals import PHASE_S, GaitSignals
 from gaitlab.errors import InputError
 from gaitlab.model.body import SIDES
+from gaitlab.output.rundir import to_json_safe
 from gaitlab.simlog import SimLog
 
-#: Default per-sphere force above which a sphere belongs to the support polygon and counts for
-#: slip, as a fraction of body weight: 0.105 % BW, i.e. 1.0 N for Wilson (96.8 kg, the former
-#: absolute default); below it PyBullet reports contact-margin points and numerical residue.
-CONTACT_THRESHOLD_BW = 0.00105
 
-#: Tolerance (m) of "ZMP inside the support polygon" in ``zmp.support_fraction``.
-SUPPORT_TOLERANCE_M = 0.001
-
-
-def _fraction(name: str, value: float) -> float:
-    if not (isinstance(value, (int, float, np.floating)) and np.isfinite(value) and 0.0 <= value < 1.0):
-        raise InputError(f"{name}={value!r}: give a fraction of body weight in [0, 1)")
-    return float(value)
-
-
-def compute_signals(log: SimLog, force_threshold_bw: float = footswitch.FORCE_THRESHOLD_BW,
-                    min_load_bw: float = zmp.MIN_LOAD_BW, debounce_ms: float = footswitch.DEBOUNCE_MS,
-                    cutoff_hz: float = footswitch.CUTOFF_HZ, contact_threshold_bw: float = CONTACT_THRESHOLD_BW,
-                    derivative: str = "backward",
-                    contact_debounce_ms: float = footswitch.CONTACT_DEBOUNCE_MS) -> GaitSignals:
+def compute_signals(log: SimLog, params: AnalysisParams | None = None, **overrides) -> GaitSignals:
     """Every derived signal of a run (the filled rows of ``log``).
 
     Force thresholds are fractions of the body weight ``log.total_mass_kg * log.gravity_m_s2``
-    (the defaults give 10 / 20 / 1 N for Wilson's 96.8 kg); the newtons used are in ``params``.
+    (the defaults give 10 / 20 / 1 N for Wilson's 96.8 kg); the multibody ZMP uses the log's g.
+    ``signals.params`` holds every setting and the newtons used (the experiments write it into
+    ``metrics["analysis"]``).
 
     Parameters
     ----------
     log : the run.
-    force_threshold_bw : per-sphere threshold of the foot switches and of the loaded foot
-        regions (phases), fraction of body weight.
-    min_load_bw : total load below which ZMP / CoP are undefined, fraction of body weight.
-    debounce_ms : minimum duration of a sub-phase H/F/P inside a stance, ms.
-    cutoff_hz : basograph low-pass cutoff, Hz.
-    contact_threshold_bw : per-sphere force for the support polygon and slip, fraction of body weight.
-    derivative : how momentum rates are taken (:func:`gaitlab.analysis.com.time_derivative`):
-        "backward" matches PyBullet's integrator; "central" or "savgol" for other sources.
-    contact_debounce_ms : minimum duration of a contact and of a gap inside one (loaded vs
-        swing), ms.
+    params : the analysis settings (default :class:`AnalysisParams`()).
+    overrides : fields of :class:`AnalysisParams` to change, e.g. ``derivative="central"``
+        or ``force_threshold_bw=0.02``.
     """
+    p = (params or AnalysisParams()).with_overrides(**overrides) if overrides else (params or AnalysisParams())
     if log.n_filled < 2:
         raise InputError(f"SimLog has {log.n_filled} filled steps: analysis needs at least 2 (set n_filled)")
     gravity = log.gravity_m_s2
     if not (np.isfinite(gravity) and gravity > 0):
         raise InputError(f"SimLog.gravity_m_s2={gravity!r}: must be a positive acceleration in m/s²")
     weight_n = log.body_weight_n
-    force_threshold_n = _fraction("force_threshold_bw", force_threshold_bw) * weight_n
-    min_load_n = _fraction("min_load_bw", min_load_bw) * weight_n
-    contact_threshold_n = _fraction("contact_threshold_bw", contact_threshold_bw) * weight_n
+    force_threshold_n = p.force_threshold_bw * weight_n
+    min_load_n = p.min_load_bw * weight_n
+    contact_threshold_n = p.contact_threshold_bw * weight_n
     log = log.truncated()
     dt = log.dt_s
     mass = log.link_mass_kg
@@ -69,8 +47,8 @@ def compute_signals(log: SimLog, force_threshold_bw: float = footswitch.FORCE_TH
     angular = com.angular_momentum_about_origin(
         mass, log.link_inertia_diag_kg_m2, log.link_com_position_in_world_m, log.link_com_velocity_in_world_m_s,
         log.link_orientation_xyzw, log.link_angular_velocity_in_world_rad_s)
-    zmp_model = zmp.multibody_zmp(log.total_mass_kg, com_pos, com.time_derivative(momentum, dt, derivative),
-                                  com.time_derivative(angular, dt, derivative), gravity)
+    zmp_model = zmp.multibody_zmp(log.total_mass_kg, com_pos, com.time_derivative(momentum, dt, p.derivative),
+                                  com.time_derivative(angular, dt, p.derivative), gravity)
 
     force, contact = log.sphere_normal_force_n, log.sphere_contact_position_in_world_m
     zmp_contact = zmp.center_of_pressure(force, contact, None, min_load_n)
@@ -84,7 +62,7 @@ def compute_signals(log: SimLog, force_threshold_bw: float = footswitch.FORCE_TH
     closed = footswitch.switch_closed(force, log.sphere_side, log.sphere_switch, force_threshold_n)
     regions = footswitch.sphere_regions(log.sphere_switch, log.toe_sphere_mask())
     loaded = footswitch.region_loaded(force, log.sphere_side, regions, force_threshold_n)
-    phase = footswitch.foot_phase(loaded, dt, debounce_ms, contact_debounce_ms)
+    phase = footswitch.foot_phase(loaded, dt, p.debounce_ms, p.contact_debounce_ms)
     events = [gait.gait_events(phase[:, i]) for i in range(len(SIDES))]
     heel_strikes = [e[0] for e in events]
     stride_index, cycle_pct = gait.stride_arrays(heel_strikes, len(phase))
@@ -92,16 +70,17 @@ def compute_signals(log: SimLog, force_threshold_bw: float = footswitch.FORCE_TH
         com_in_world_m=com_pos, com_velocity_in_world_m_s=com_vel,
         zmp_contact_in_world_m=zmp_contact, zmp_model_in_world_m=zmp_model, cop_in_world_m=cop,
         total_normal_force_n=foot_force.sum(axis=1), foot_normal_force_n=foot_force, zmp_margin_m=margin,
-        switch_closed=closed, basograph=footswitch.basograph(closed, dt, cutoff_hz),
+        switch_closed=closed, basograph=footswitch.basograph(closed, dt, p.cutoff_hz, p.basograph_order),
         region_loaded=loaded, foot_loaded=loaded.any(axis=2), phase=phase,
         heel_strike_idx=heel_strikes, toe_off_idx=[e[1] for e in events],
         stride_index=stride_index, gait_cycle_pct=cycle_pct,
         params={"body_weight_n": weight_n, "gravity_m_s2": gravity,
-                "force_threshold_bw": force_threshold_bw, "force_threshold_n": force_threshold_n,
-                "min_load_bw": min_load_bw, "min_load_n": min_load_n,
-                "contact_threshold_bw": contact_threshold_bw, "contact_threshold_n": contact_threshold_n,
-                "debounce_ms": debounce_ms, "contact_debounce_ms": contact_debounce_ms,
-                "cutoff_hz": cutoff_hz, "basograph_order": 2, "momentum_derivative": derivative,
+                "force_threshold_bw": p.force_threshold_bw, "force_threshold_n": force_threshold_n,
+                "min_load_bw": p.min_load_bw, "min_load_n": min_load_n,
+                "contact_threshold_bw": p.contact_threshold_bw, "contact_threshold_n": contact_threshold_n,
+                "debounce_ms": p.debounce_ms, "contact_debounce_ms": p.contact_debounce_ms,
+                "cutoff_hz": p.cutoff_hz, "basograph_order": p.basograph_order, "momentum_derivative": p.derivative,
+                "support_tolerance_m": p.support_tolerance_m,
                 "phase_regions": _region_names(log.sphere_names, regions)},
     )
 
@@ -115,21 +94,6 @@ def _region_names(sphere_names, regions) -> dict:
         if short not in names:
             names.append(short)
     return out
-
-
-def _clean(x):
-    """Plain JSON-serialisable Python values; NaN/inf become None."""
-    if isinstance(x, dict):
-        return {k: _clean(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple, np.ndarray)):
-        return [_clean(v) for v in x]
-    if isinstance(x, (bool, np.bool_)):
-        return bool(x)
-    if isinstance(x, (int, np.integer)):
-        return int(x)
-    if isinstance(x, (float, np.floating)):
-        return float(x) if math.isfinite(x) else None
-    return x
 
 
 def _rms(x: np.ndarray, axis=0):
@@ -215,8 +179,9 @@ def common_metrics(log: SimLog, signals: GaitSignals, skip_s: float = 0.0,
     loaded = np.all(np.isfinite(zc), axis=1)
     both = loaded & np.all(np.isfinite(zm), axis=1)
     margin = signals.zmp_margin_m[i0:][loaded]
+    tolerance_m = signals.params.get("support_tolerance_m", SUPPORT_TOLERANCE_M)
     zmp_out = {
-        "support_fraction": float(np.mean(np.nan_to_num(margin, nan=-np.inf) >= -SUPPORT_TOLERANCE_M))
+        "support_fraction": float(np.mean(np.nan_to_num(margin, nan=-np.inf) >= -tolerance_m))
         if len(margin) else float("nan"),
         "lateral_rms_m": float(np.std(zc[loaded, 1])) if loaded.any() else float("nan"),
         "model_vs_contact_rms_m": float(_rms(np.linalg.norm(zm[both] - zc[both], axis=1))),
@@ -241,7 +206,7 @@ def common_metrics(log: SimLog, signals: GaitSignals, skip_s: float = 0.0,
         disp = gait.contact_displacement(log.sphere_normal_force_n[:, mask],
                                          log.sphere_contact_position_in_world_m[:, mask],
                                          signals.params.get("contact_threshold_n",
-                                                            CONTACT_THRESHOLD_BW * log.body_weight_n))
+                                                            SPHERE_CONTACT_BW * log.body_weight_n))
         slip = gait.slip_per_stance_mm(disp, gait.stances(hs[i], to[i]))
         slip_out[f"{('left', 'right')[i]}_mm_per_stance"] = float(np.mean(slip)) if len(slip) else float("nan")
 
@@ -252,4 +217,4 @@ def common_metrics(log: SimLog, signals: GaitSignals, skip_s: float = 0.0,
         out["rig"] = {"moment_rms_nm": _rms(moment[ok]),
                       "moment_peak_nm": [_nanmax_abs(moment[ok, i]) for i in range(3)],
                       "force_rms_n": _rms(force[ok])}
-    return _clean(out)
+    return to_json_safe(out)

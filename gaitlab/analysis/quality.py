@@ -36,8 +36,11 @@ THRESHOLDS = {
 }
 #: A stance or swing shorter than this is a spurious contact, ms.
 SHORT_RUN_MS = 50.0
-#: A foot is loaded while it carries more than this share of body weight (2 % ≈ 19 N for Wilson).
-CONTACT_THRESHOLD_BW = 0.02
+#: A whole foot counts as loaded, for the spurious-contact count, while it carries more than this
+#: share of body weight (2 % ≈ 19 N for Wilson). Not the analysis's per-sphere contact threshold
+#: (:data:`gaitlab.analysis.params.SPHERE_CONTACT_BW`, 0.1 %): a foot with a sphere at 1 N is
+#: touching, not loaded; a bounce is a run of the foot's whole load.
+FOOT_LOADED_BW = 0.02
 
 
 def _short_runs(mask: np.ndarray, min_steps: int) -> int:
@@ -52,7 +55,7 @@ def _short_runs(mask: np.ndarray, min_steps: int) -> int:
 def quality(*, dt_s: float, torque_nm: np.ndarray, torque_limit_nm: np.ndarray, foot_force_n: np.ndarray,
             body_mass_kg: float, gravity_m_s2: float, rig_moment_nm: np.ndarray | None = None,
             trunk_error_m: np.ndarray | None = None, short_run_ms: float = SHORT_RUN_MS,
-            contact_threshold_bw: float = CONTACT_THRESHOLD_BW, thresholds: dict | None = None) -> dict:
+            contact_threshold_bw: float = FOOT_LOADED_BW, thresholds: dict | None = None) -> dict:
     """The quality block of a run.
 
     Parameters
@@ -118,4 +121,4 @@ def quality(*, dt_s: float, torque_nm: np.ndarray, torque_limit_nm: np.ndarray, 
     return out
 
 
-__all__ = ["CONTACT_THRESHOLD_BW", "SHORT_RUN_MS", "THRESHOLDS", "quality"]
+__all__ = ["FOOT_LOADED_BW", "SHORT_RUN_MS", "THRESHOLDS", "quality"]

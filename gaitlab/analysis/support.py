@@ -35,20 +35,25 @@ def _hull(points_xy: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
     return pts[[np.argmin(along), np.argmax(along)]], None
 
 
-def support_polygon(points_xy: np.ndarray) -> np.ndarray:
-    """Convex hull of contact points.
+def convex_hull_xy(points_xy: np.ndarray) -> np.ndarray:
+    """Convex hull of points of the plane: the lab's one hull (support polygon, footprints, viewer).
 
     Parameters
     ----------
-    points_xy : (K, 2) contact points in m.
+    points_xy : (K, 2) points in m (any (..., 2) shape is flattened to rows).
 
     Returns
     -------
     (V, 2) vertices in m: counter-clockwise polygon (V ≥ 3), a segment's two ends (V = 2)
     when the points are collinear (hull area below ``COLLINEAR_TOL_M`` × extent), a single
-    point (V = 1) when they coincide, or empty (V = 0).
+    point (V = 1) when they coincide, or empty (V = 0). Flat input never raises; callers
+    that need an area test ``len(vertices) >= 3``.
     """
     return _hull(points_xy)[0]
+
+
+#: The support polygon is the convex hull of the loaded contact points.
+support_polygon = convex_hull_xy
 
 
 def _distance_to_segments(point_xy: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:

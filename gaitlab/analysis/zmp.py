@@ -7,11 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
-#: Default load below which a ZMP/CoP is undefined, as a fraction of body weight: 2.1 % BW,
-#: i.e. 20 N for Wilson (96.8 kg, the former absolute default): well below any real stance
-#: load, well above the residual forces of a foot that is leaving or just touching the
-#: ground, whose CoP is dominated by noise.
-MIN_LOAD_BW = 0.021
+from gaitlab.analysis.params import MIN_LOAD_BW  # noqa: F401 (re-exported: the default of min_load_n)
 
 
 def center_of_pressure(sphere_normal_force_n: np.ndarray, sphere_contact_position_in_world_m: np.ndarray,

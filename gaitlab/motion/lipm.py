@@ -38,10 +38,13 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.interpolate import BPoly
 
+from gaitlab.analysis.params import STANDARD_GRAVITY_M_S2
 from gaitlab.errors import InputError
 from gaitlab.motion.swing import SwingPhase
+from gaitlab.motion.timeline import Timeline, point_mass_zmp, samples  # noqa: F401 (samples, point_mass_zmp: re-exported)
 
-GRAVITY_M_S2 = 9.81
+#: Default g of the patterns, m/s²; every planner takes ``gravity_m_s2`` (walk at the simulation's g).
+GRAVITY_M_S2 = STANDARD_GRAVITY_M_S2
 
 #: Support codes of :attr:`CoMPlan.support`.
 DOUBLE, LEFT, RIGHT = -1, 0, 1
@@ -87,12 +90,6 @@ def initial_velocity_for(position_start_rel_m, position_end_rel_m, duration_s: f
     return (x1 - x0 * np.cosh(duration_s / tc)) / (tc * np.sinh(duration_s / tc))
 
 
-def point_mass_zmp(com_in_world_m, com_acceleration_m_s2, gravity_m_s2: float = GRAVITY_M_S2) -> np.ndarray:
-    """ZMP (N, 2) m on z = 0 of a point mass: p = c_xy − c_z c̈_xy / (c̈_z + g)."""
-    c, a = np.asarray(com_in_world_m, float), np.asarray(com_acceleration_m_s2, float)
-    return c[:, :2] - c[:, 2:3] * a[:, :2] / (a[:, 2:3] + gravity_m_s2)
-
-
 @dataclass(frozen=True)
 class CoMPlan:
     """A CoM trajectory with its footholds, shared by the LIPM and preview planners.
@@ -129,14 +126,6 @@ class CoMPlan:
     parameters: dict = field(default_factory=dict)
 
 
-def samples(duration_s: float, dt_s: float, what: str) -> int:
-    """Number of dt samples in ``duration_s``; InputError unless it is a whole number ≥ 0."""
-    n = round(duration_s / dt_s)
-    if n < 0 or abs(n * dt_s - duration_s) > 1e-9 * max(1.0, duration_s):
-        raise InputError(f"walk plan: {what} = {duration_s!r} s must be a whole multiple of dt_s = {dt_s!r} s")
-    return n
-
-
 def check_common(step_length_m, step_width_m, step_period_s, steps, com_height_m, dt_s) -> None:
     """InputError for non-physical planner parameters."""
     for name, value in (("step_length_m", step_length_m), ("step_width_m", step_width_m),
@@ -151,42 +140,6 @@ def check_common(step_length_m, step_width_m, step_period_s, steps, com_height_m
 def quintic_blend(duration_s: float, start: np.ndarray, end: np.ndarray):
     """Quintic (per axis) from ``start`` to ``end`` = (3, D) rows position, velocity, acceleration."""
     return BPoly.from_derivatives([0.0, duration_s], [np.asarray(start, float), np.asarray(end, float)])
-
-
-class _Timeline:
-    """Accumulates sampled segments of a CoM plan on the grid t = i·dt."""
-
-    def __init__(self, dt_s: float):
-        self.dt_s = dt_s
-        self.parts: list[tuple[np.ndarray, ...]] = []
-        self.n = 0
-        self.last: tuple | None = None
-
-    @property
-    def now_s(self) -> float:
-        return self.n * self.dt_s
-
-    def add(self, n: int, evaluate, support: int, phase: str, zmp_ref=None) -> None:
-        """``evaluate(t_local (m,)) -> (pos, vel, acc)`` each (m, 3); n samples from the current time."""
-        pos, vel, acc = evaluate(np.arange(n + 1) * self.dt_s)
-        ref = np.full((n + 1, 2), np.nan) if zmp_ref is None else np.broadcast_to(zmp_ref, (n + 1, 2))
-        self.add_samples(pos, vel, acc, np.full(n + 1, support), np.full(n + 1, phase, dtype=object), ref)
-
-    def add_samples(self, pos, vel, acc, support, phase, zmp_ref) -> None:
-        """Append per-sample arrays of length n + 1; the last row is the state at the segment's end."""
-        self.parts.append((pos[:-1], vel[:-1], acc[:-1], support[:-1], phase[:-1], zmp_ref[:-1]))
-        self.last = (pos[-1], vel[-1], acc[-1], support[-1], phase[-1], zmp_ref[-1])
-        self.n += len(pos) - 1
-
-    def arrays(self, gravity_m_s2: float):
-        pos, vel, acc, sup, ph, ref = (np.concatenate(x) for x in zip(*self.parts))
-        lp, lv, la, ls, lph, lref = self.last
-        pos, vel, acc = np.vstack([pos, lp]), np.vstack([vel, lv]), np.vstack([acc, la])
-        sup, ph = np.append(sup, ls), np.append(ph, lph).astype(str)
-        zmp = point_mass_zmp(pos, acc, gravity_m_s2)
-        ref = np.vstack([ref, lref])
-        ref = np.where(np.isnan(ref), zmp, ref)
-        return np.arange(self.n + 1) * self.dt_s, pos, vel, acc, zmp, ref, sup, ph
 
 
 def _blend_segment(blend, constant_z: float | None = None):
@@ -216,7 +169,7 @@ def _still(position_in_world_m):
     return evaluate
 
 
-def lower_segment(timeline: _Timeline, com_xy, standing_com_height_m: float, com_height_m: float,
+def lower_segment(timeline: Timeline, com_xy, standing_com_height_m: float, com_height_m: float,
                   duration_s: float, stand_s: float) -> None:
     """Append ``stand`` and ``lower``: CoM still at ``com_xy``, z from standing height to z_c."""
     start = np.append(np.asarray(com_xy, float), standing_com_height_m)
@@ -276,7 +229,7 @@ def plan_lipm_walk(step_length_m: float, step_width_m: float, step_period_s: flo
     closing = np.array([xs[-1], ys[-2], 0.0])
     initial_feet = np.array([[0.0, w / 2, 0.0], [0.0, -w / 2, 0.0]])
 
-    timeline = _Timeline(dt_s)
+    timeline = Timeline(dt_s)
     lower_segment(timeline, (0.0, 0.0), standing_com_height_m, z_c, lower_s, stand_s)
     rest = np.zeros((3, 2))
     launch = np.vstack([footholds[0, :2] + launch_rel, launch_vel, omega**2 * launch_rel])

@@ -40,10 +40,9 @@ from scipy.linalg import solve_discrete_are
 from scipy.signal import correlate
 
 from gaitlab.errors import InputError
-from gaitlab.motion.lipm import (
-    DOUBLE, GRAVITY_M_S2, LEFT, RIGHT, CoMPlan, _Timeline, check_common, lower_segment, samples,
-)
+from gaitlab.motion.lipm import DOUBLE, GRAVITY_M_S2, LEFT, RIGHT, CoMPlan, check_common, lower_segment
 from gaitlab.motion.swing import SwingPhase
+from gaitlab.motion.timeline import Timeline, samples
 
 
 def cart_table_matrices(dt_s: float, com_height_m: float,
@@ -164,7 +163,7 @@ def plan_preview_walk(step_length_m: float, step_width_m: float, step_period_s: 
     heel = np.array([zmp_heel_m if rolling else 0.0, 0.0])
     toe = np.array([zmp_toe_m if rolling else 0.0, 0.0])
     middle = (heel + toe) / 2  # standing: over the middle of the feet
-    timeline = _Timeline(dt_s)
+    timeline = Timeline(dt_s)
     lower_segment(timeline, middle, standing_com_height_m, z_c, lower_s, stand_s)
     t_start = timeline.now_s
     n_single = samples(period - double_support_s, dt_s, "step_period_s - double_support_s")

@@ -16,10 +16,10 @@ import matplotlib as mpl
 import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.patches import Patch, Polygon
-from scipy.spatial import ConvexHull, QhullError
 
 from gaitlab.analysis.runs import runs
 from gaitlab.analysis.signals import PHASE_LABELS, PHASE_NAMES, PHASE_S, GaitSignals
+from gaitlab.analysis.support import convex_hull_xy
 from gaitlab.model.body import SIDES, SWITCHES, BodySpec
 from gaitlab.output.style import PHASE_COLOR, SIDE_COLOR, SIDE_WORD, STYLE, figure, rows, save
 from gaitlab.simlog import SimLog
@@ -136,10 +136,8 @@ def stance_footprints(log: SimLog, signals: GaitSignals) -> list[tuple[str, floa
             if not stance:
                 continue
             mid = (a + b - 1) // 2
-            pts = log.sphere_contact_position_in_world_m[mid, mask, :2]
-            try:
-                pts = pts[ConvexHull(pts).vertices]
-            except QhullError:
+            pts = convex_hull_xy(log.sphere_contact_position_in_world_m[mid, mask, :2])
+            if len(pts) < 3:  # a flat print (collinear or coincident points) has no outline to draw
                 continue
             out.append((side, float(log.time_s[mid]), pts))
     return out

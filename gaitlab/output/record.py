@@ -35,9 +35,10 @@ from pathlib import Path
 import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
-from scipy.spatial import ConvexHull, QhullError
 
+from gaitlab.analysis.params import SPHERE_CONTACT_BW
 from gaitlab.analysis.runs import run_starts
+from gaitlab.analysis.support import convex_hull_xy
 from gaitlab.analysis.signals import PHASE_LABELS, PHASE_NAMES, GaitSignals
 from gaitlab.errors import GaitlabError, InputError
 from gaitlab.model.body import SIDES, SWITCHES, BodySpec
@@ -47,8 +48,6 @@ from gaitlab.simlog import SimLog
 APPLICATION_ID = "gaitlab"
 RECORDING_FILE = "recording.rrd"
 
-#: A sphere counts as touching the ground above this normal force (N), for colours and polygon.
-CONTACT_FORCE_N = 1.0
 #: Length of the normal-force arrows per newton (m/N).
 ARROW_M_PER_N = 0.0005
 
@@ -147,13 +146,7 @@ def _support_polygons(points_xy: np.ndarray, loaded: np.ndarray) -> list[np.ndar
     """Closed outline (k+1, 3) of the contacting spheres per row, or an empty (0, 3) array."""
     out = []
     for pts, mask in zip(points_xy, loaded):
-        p = pts[mask]
-        if len(p) >= 3:
-            try:
-                p = p[ConvexHull(p).vertices]
-            except QhullError:  # collinear: the outline is the segment between the extremes
-                order = np.argsort(p[:, np.argmax(np.ptp(p, axis=0))])
-                p = p[[order[0], order[-1]]]
+        p = convex_hull_xy(pts[mask])  # collinear: a segment's two ends; coincident: one point
         if len(p) == 0:
             out.append(np.zeros((0, 3)))
             continue
@@ -232,7 +225,7 @@ def _log_world(w: _Writer, log: SimLog, signals: GaitSignals, spec: BodySpec, ro
 
     n_s = len(log.sphere_names)
     force = log.sphere_normal_force_n
-    loaded = force > CONTACT_FORCE_N
+    loaded = force > contact_force_n(log, signals)
     touching, free = rgba((220, 30, 30)), rgba((150, 150, 150), 160)
     stream.log("world/contact/spheres", rr.Points3D.from_fields(radii=[log.sphere_radius_m]), static=True)
     w.send("world/contact/spheres", rows, lambda r: rr.Points3D.columns(
@@ -272,6 +265,13 @@ def _log_world(w: _Writer, log: SimLog, signals: GaitSignals, spec: BodySpec, ro
     w.send("world/contact/support_polygon", rows, lambda r: rr.LineStrips3D.columns(
         strips=[by_row[i] for i in r.tolist() if len(by_row[i])]).partition(
         np.array([1 if len(by_row[i]) else 0 for i in r.tolist()], dtype=np.int64)))
+
+
+def contact_force_n(log: SimLog, signals: GaitSignals) -> float:
+    """Normal force (N) above which a sphere is drawn touching and joins the support polygon: the
+    analysis's per-sphere contact threshold (``signals.params["contact_threshold_n"]``, else
+    :data:`gaitlab.analysis.params.SPHERE_CONTACT_BW` of the log's body weight)."""
+    return float(signals.params.get("contact_threshold_n", SPHERE_CONTACT_BW * log.body_weight_n))
 
 
 def _ground_grid(stream: rr.RecordingStream, log: SimLog, spacing_m: float = 0.5) -> None:

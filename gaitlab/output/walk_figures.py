@@ -27,12 +27,12 @@ import matplotlib as mpl
 import numpy as np
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch, Polygon
-from scipy.spatial import ConvexHull
 from scipy.spatial.transform import Rotation
 
 from gaitlab.analysis.signals import GaitSignals
 from gaitlab.model.body import SIDES
 from gaitlab.analysis.runs import runs
+from gaitlab.analysis.support import convex_hull_xy
 from gaitlab.output.figures import stance_footprints
 from gaitlab.output.style import SIDE_COLOR, SIDE_WORD, STYLE, figure, rows, save
 from gaitlab.simlog import SimLog
@@ -62,7 +62,7 @@ def sphere_layout_in_foot_m(log: SimLog, side: str, ankle_height_m: float) -> np
     rotation = Rotation.from_quat(log.link_orientation_xyzw[0, col])
     centres = log.sphere_center_in_world_m[0, log.sphere_mask(side)] - log.link_frame_position_in_world_m[0, col]
     local = rotation.inv().apply(centres)[:, :2]
-    return local[ConvexHull(local).vertices]
+    return convex_hull_xy(local)
 
 
 def _support_bands(ax, t: np.ndarray, support: np.ndarray) -> None:
