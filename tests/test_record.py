@@ -179,6 +179,21 @@ def test_recording_verifies_and_has_one_recording_and_blueprint(recording):
     assert len(reader.blueprints()) == 1
 
 
+def test_floor_is_the_viewers_line_grid_on_z_0(walk, recording):
+    """The 3D view draws rerun's own LineGrid3D (0.5 m, plane z = 0); no floor entity is logged."""
+    from rerun.blueprint import Spatial3DView
+
+    log, _, _ = walk
+    blueprint = record.default_blueprint(log)
+    views = [v for v in blueprint.root_container.contents[0].contents if isinstance(v, Spatial3DView)]
+    assert len(views) == 1
+    grid = views[0].properties["LineGrid3D"]
+    assert grid.spacing.as_arrow_array().to_pylist() == [record.GROUND_GRID_SPACING_M] == [0.5]
+    assert grid.plane.as_arrow_array().to_pylist() == [[0.0, 0.0, 1.0, 0.0]]  # normal +z, distance 0
+    assert grid.visible.as_arrow_array().to_pylist() == [True]
+    assert not any(ch.entity_path.startswith("/world/ground") for ch in _chunks(recording))
+
+
 def test_time_series_are_full_rate_and_3d_is_100_hz(walk, recording):
     log, signals, _ = walk
     n = log.n_filled

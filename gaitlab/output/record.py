@@ -48,6 +48,8 @@ from gaitlab.simlog import SimLog
 APPLICATION_ID = "gaitlab"
 RECORDING_FILE = "recording.rrd"
 
+#: Line spacing of the floor grid (z = 0) of the 3D view, m.
+GROUND_GRID_SPACING_M = 0.5
 #: Length of the normal-force arrows per newton (m/N).
 ARROW_M_PER_N = 0.0005
 
@@ -216,7 +218,6 @@ def _log_states(w: _Writer, signals: GaitSignals, extra_states: dict | None) -> 
 def _log_world(w: _Writer, log: SimLog, signals: GaitSignals, spec: BodySpec, rows: np.ndarray) -> None:
     stream = w.stream
     stream.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
-    _ground_grid(stream, log)
     _link_shapes(stream, spec, log.link_names)
     pos, quat = log.link_frame_position_in_world_m, log.link_orientation_xyzw
     for l_, link in enumerate(log.link_names):
@@ -274,17 +275,6 @@ def contact_force_n(log: SimLog, signals: GaitSignals) -> float:
     return float(signals.params.get("contact_threshold_n", SPHERE_CONTACT_BW * log.body_weight_n))
 
 
-def _ground_grid(stream: rr.RecordingStream, log: SimLog, spacing_m: float = 0.5) -> None:
-    """A static floor grid covering the ground the robot walked on (z = 0)."""
-    n = log.n_filled
-    xy = log.base_position_in_world_m[:n, :2] if n else np.zeros((1, 2))
-    lo = np.floor((np.nanmin(xy, axis=0) - 1.0) / spacing_m) * spacing_m
-    hi = np.ceil((np.nanmax(xy, axis=0) + 1.0) / spacing_m) * spacing_m
-    xs, ys = np.arange(lo[0], hi[0] + 1e-9, spacing_m), np.arange(lo[1], hi[1] + 1e-9, spacing_m)
-    strips = [[[x, lo[1], 0], [x, hi[1], 0]] for x in xs] + [[[lo[0], y, 0], [hi[0], y, 0]] for y in ys]
-    stream.log("world/ground", rr.LineStrips3D(strips, colors=_colors([(200, 200, 200)]), radii=[0.001]), static=True)
-
-
 def default_blueprint(log: SimLog, extra_states: dict | None = None) -> rrb.Blueprint:
     """The layout embedded in the recording: 3D view and state lanes left, time series tabs right."""
     ts = rrb.TimeSeriesView
@@ -305,7 +295,9 @@ def default_blueprint(log: SimLog, extra_states: dict | None = None) -> rrb.Blue
     if log.rig:
         tabs.append(ts(name="Rig moment (N·m)", contents=["plots/rig_moment_nm"]))
     lanes = ["phases/**"] + (["states/**"] if extra_states else [])
-    left = rrb.Vertical(rrb.Spatial3DView(name="Robot", origin="world"),
+    grid = rrb.LineGrid3D(visible=True, spacing=GROUND_GRID_SPACING_M, plane=rr.components.Plane3D.XY,
+                          color=rgba((200, 200, 200)))  # the viewer's own grid: the floor z = 0
+    left = rrb.Vertical(rrb.Spatial3DView(name="Robot", origin="world", line_grid=grid),
                         rrb.StateTimelineView(name="Gait phases", contents=lanes), row_shares=[3, 1])
     return rrb.Blueprint(rrb.Horizontal(left, rrb.Tabs(*tabs), column_shares=[1, 1]), collapse_panels=False)
 
