@@ -129,3 +129,54 @@ def test_pybullet_free_floating_multibody_zmp_agrees_with_contact_zmp(urdf_dir):
     assert np.ptp(sig.zmp_contact_in_world_m[:, 0]) > 0.05  # the ZMP really moves (measured 0.17 m)
     assert rms["backward"] < 1e-3  # m; measured 0.30 mm
     assert rms["backward"] < rms["central"] / 2  # measured 0.30 vs 0.73 mm: the integrator's convention matters
+
+
+# A walk simulated at g = 9.0 m/s² (issue 12): the analysis must take g from the log.
+# Measured (experiment 1, 6 steps, preview pattern, over single support, ~2500 samples): the
+# multibody ZMP is 0.72 mm RMS (max 1.4 mm) from the contact ZMP at g = 9.0 and 0.74 mm RMS
+# (max 1.5 mm) at g = 9.81; the same g = 9.0 log analysed with 9.81 is 7.7 mm RMS off (and a
+# 9.81 log analysed with 9.0, 7.5 mm). Bounds: agreement under 2 mm RMS, the wrong g over 5 mm.
+G9_AGREEMENT_RMS_MM = 2.0
+WRONG_G_RMS_MM = 5.0
+
+
+@pytest.fixture(scope="module")
+def walk_at_g9(tmp_path_factory):
+    from gaitlab.experiments import experiment_1
+    from gaitlab.sim import SimParams
+    return experiment_1(steps=6, params=SimParams(gravity_m_s2=9.0), out=tmp_path_factory.mktemp("g9") / "run")
+
+
+def _single_support_rms_mm(signals) -> tuple[float, int]:
+    """RMS distance (mm) of the multibody from the contact ZMP over single support, and its sample count."""
+    from gaitlab.analysis.signals import PHASE_S
+    single = np.count_nonzero(signals.phase != PHASE_S, axis=1) == 1
+    d = np.linalg.norm(signals.zmp_model_in_world_m - signals.zmp_contact_in_world_m, axis=1)
+    ok = single & np.isfinite(d)
+    return 1000.0 * float(np.sqrt(np.mean(d[ok] ** 2))), int(ok.sum())
+
+
+def test_walk_at_g_9_multibody_zmp_agrees_with_contact_zmp(walk_at_g9):
+    """The g = 9.0 walk's multibody ZMP (eqs. 4-5 with the log's g) is the contact ZMP within 2 mm RMS
+    over single support; analysed with 9.81 instead, it is more than 5 mm off (so the test can fail)."""
+    from dataclasses import replace
+
+    from gaitlab.analysis.metrics import compute_signals
+
+    result = walk_at_g9
+    assert result.status == "ok"
+    assert result.log.gravity_m_s2 == 9.0
+    assert result.metrics["analysis"]["gravity_m_s2"] == 9.0
+    assert result.signals.params["body_weight_n"] == pytest.approx(result.log.total_mass_kg * 9.0, rel=1e-12)
+    rms, n = _single_support_rms_mm(result.signals)
+    assert n > 2000  # 6 steps of ~0.4 s single support at 1 kHz
+    assert rms < G9_AGREEMENT_RMS_MM
+    wrong, _ = _single_support_rms_mm(compute_signals(replace(result.log, gravity_m_s2=9.81)))
+    assert wrong > WRONG_G_RMS_MM > rms
+
+
+@pytest.mark.xfail(strict=True, reason="gaitlab/experiments.py experiment_1 does not yet pass params.gravity_m_s2 "
+                                       "to plan_walk (walk_options); plan_walk already takes gravity_m_s2")
+def test_walk_at_g_9_is_planned_for_g_9(walk_at_g9):
+    """The pattern (its LIPM / cart-table dynamics and point-mass ZMP) uses the simulation's g."""
+    assert walk_at_g9.extra["plan"].parameters["gravity_m_s2"] == 9.0

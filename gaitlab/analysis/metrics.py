@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+from scipy.signal import detrend
 
 from gaitlab.analysis import com, footswitch, gait, support, zmp
 from gaitlab.analysis.params import SPHERE_CONTACT_BW, SUPPORT_TOLERANCE_M, AnalysisParams
@@ -188,13 +189,13 @@ def common_metrics(log: SimLog, signals: GaitSignals, skip_s: float = 0.0,
     }
 
     tw, c = t[g0:g1], signals.com_in_world_m[g0:g1]  # the gait window: experiment 1's steady steps
-    finite = np.all(np.isfinite(c), axis=1)  # a diverged run ends on a non-finite row
+    finite = np.all(np.isfinite(c), axis=1)  # a diverged run ends on a non-finite row: still evenly spaced
     tw, c = tw[finite], c[finite]
-    slope_y, icpt_y = np.polyfit(tw, c[:, 1], 1) if len(tw) >= 2 else (np.nan, np.nan)
+    slope_y = np.polyfit(tw, c[:, 1], 1)[0] if len(tw) >= 2 else np.nan
     finite_strides = [x for x in stride_times if np.isfinite(x)]
     cog_out = {
         "lateral_drift_m_per_stride": float(slope_y * np.mean(finite_strides)) if finite_strides else float("nan"),
-        "lateral_rms_m": float(_rms(c[:, 1] - (slope_y * tw + icpt_y))),
+        "lateral_rms_m": float(_rms(detrend(c[:, 1], type="linear"))) if len(tw) >= 2 else float("nan"),
         "forward_speed_m_s": float(np.polyfit(tw, c[:, 0], 1)[0]) if len(tw) >= 2 else float("nan"),
     }
 
