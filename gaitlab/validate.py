@@ -25,11 +25,10 @@ from pathlib import Path
 
 import numpy as np
 
+from gaitlab.analysis.params import STANDARD_GRAVITY_M_S2  # a --body-mass, or a run without config.json
 from gaitlab.errors import InputError
 
 VALIDATION_FILE = "validation.json"
-#: Gravity for a body weight given as a mass (``--body-mass``) and for a run without it in config.json (m/s²).
-STANDARD_GRAVITY_M_S2 = 9.81
 REPLAY_EXPERIMENTS = ("experiment-2", "experiment-3")
 _FORCE_COLUMNS = {"l": "normal_force_l_n", "r": "normal_force_r_n"}
 
@@ -98,7 +97,7 @@ def load_run(run_dir: str | Path) -> RunForces:
     metrics = _read_json(root / "metrics.json", required=True)
     config = _read_json(root / "config.json", required=False)
     if config is None:
-        warnings.append("config.json not found: gravity 9.81 m/s² assumed")
+        warnings.append(f"config.json not found: gravity {STANDARD_GRAVITY_M_S2:g} m/s² assumed")
     experiment = metrics.get("experiment")
     if experiment not in REPLAY_EXPERIMENTS:
         raise InputError(f"{root / 'metrics.json'}: experiment is {experiment!r}; validate compares a replay run "

@@ -110,3 +110,37 @@ def test_bad_parameters_raise_input_error() -> None:
     with pytest.raises(InputError, match="step_length_m"):
         plan_lipm_walk(**dict(PLAN, step_length_m=-0.1))
     assert time_constant_s(Z_C) == pytest.approx(np.sqrt(Z_C / 9.81))
+
+
+def test_timeline_joins_segments_on_the_dt_grid_with_the_point_mass_zmp() -> None:
+    """gaitlab.motion.timeline.Timeline (shared by both planners): segment ends join, ZMP from g."""
+    from gaitlab.motion.timeline import Timeline
+
+    dt = 0.01
+    timeline = Timeline(dt)
+    accel = np.array([0.5, -0.2, 0.0])
+
+    def ramp(t):
+        pos = np.column_stack([0.5 * accel[0] * t**2, 0.5 * accel[1] * t**2, np.full(len(t), Z_C)])
+        return pos, np.outer(t, accel), np.tile(accel, (len(t), 1))
+
+    timeline.add(10, ramp, LEFT, "a")
+    assert timeline.n == 10 and timeline.now_s == pytest.approx(0.1)
+    timeline.add(5, ramp, DOUBLE, "b", zmp_ref=(0.3, 0.0))
+    time, pos, vel, acc, zmp, ref, sup, phase = timeline.arrays(9.0)
+    np.testing.assert_allclose(time, np.arange(16) * dt)
+    assert list(sup) == [LEFT] * 10 + [DOUBLE] * 6 and list(phase) == ["a"] * 10 + ["b"] * 6
+    np.testing.assert_allclose(zmp, pos[:, :2] - Z_C * accel[:2] / 9.0)  # p = c − z_c c̈ / g with the given g
+    np.testing.assert_allclose(ref[:10], zmp[:10])  # no reference: the point-mass ZMP
+    np.testing.assert_allclose(ref[10:], [[0.3, 0.0]] * 6)
+
+
+def test_pattern_takes_gravity() -> None:
+    """The LIPM pattern is planned for the g it is given (T_c = sqrt(z_c / g)), default 9.81."""
+    assert GRAVITY_M_S2 == 9.81
+    plan_9 = plan_lipm_walk(**PLAN, gravity_m_s2=9.0)
+    plan_981 = plan_lipm_walk(**PLAN)
+    assert plan_9.parameters["gravity_m_s2"] == 9.0 and plan_981.parameters["gravity_m_s2"] == 9.81
+    single = plan_9.support >= 0
+    rel = plan_9.com_in_world_m[single, :2] - plan_9.zmp_in_world_m[single]
+    np.testing.assert_allclose(plan_9.com_acceleration_in_world_m_s2[single, :2], 9.0 / Z_C * rel, atol=1e-9)

@@ -210,3 +210,33 @@ def test_a_diverged_last_row_does_not_poison_the_metrics(walk):
     assert m["cog"]["forward_speed_m_s"] == pytest.approx(0.6, abs=1e-9)
     assert m["torque"]["r_knee"] == pytest.approx(40.0, abs=1e-3)
     assert m["gait"]["left"]["strides"] == 2
+
+
+def test_analysis_params_are_taken_and_recorded(walk):
+    """compute_signals takes one AnalysisParams (or field overrides) and records every field in params."""
+    from dataclasses import asdict
+
+    from gaitlab.analysis.footswitch import basograph
+    from gaitlab.analysis.params import AnalysisParams
+
+    log, _, sig = walk
+    defaults = asdict(AnalysisParams())
+    assert defaults == {"force_threshold_bw": 0.0105, "min_load_bw": 0.021, "contact_threshold_bw": 0.00105,
+                        "debounce_ms": 20.0, "contact_debounce_ms": 30.0, "cutoff_hz": 20.0, "basograph_order": 2,
+                        "derivative": "backward", "support_tolerance_m": 0.001}
+    recorded = dict(sig.params, derivative=sig.params["momentum_derivative"])
+    assert {k: recorded[k] for k in defaults} == defaults
+    # the basograph order is the filter's, not a label: order 4 changes the signal and is recorded
+    sig4 = compute_signals(log, AnalysisParams(basograph_order=4))
+    assert sig4.params["basograph_order"] == 4
+    np.testing.assert_allclose(sig4.basograph, basograph(sig.switch_closed, log.dt_s, 20.0, order=4))
+    assert np.abs(sig4.basograph - sig.basograph).max() > 1e-3
+    # overrides are fields of AnalysisParams; the thresholds are fractions of body weight
+    assert compute_signals(log, force_threshold_bw=0.02).params["force_threshold_n"] == pytest.approx(
+        0.02 * log.total_mass_kg * 9.81)
+    with pytest.raises(InputError, match="unknown"):
+        compute_signals(log, force_threshold_n=10.0)
+    with pytest.raises(InputError, match="fraction of body weight"):
+        AnalysisParams(min_load_bw=20.0)
+    with pytest.raises(InputError, match="derivative"):
+        AnalysisParams(derivative="forward")

@@ -83,3 +83,17 @@ def test_hull_reuse_error_is_bounded_by_its_tolerance():
     reused = support_margin(point, pos, in_contact, reuse_tol_m=1e-4)
     assert np.max(np.abs(reused - exact)) <= 1e-4 + 1e-12
     assert np.max(np.abs(reused - exact)) > 0  # the hull really was reused
+
+
+def test_convex_hull_is_the_support_polygon_with_one_degenerate_behaviour():
+    """convex_hull_xy is the lab's one hull: a CCW polygon, a segment's ends, a point, or empty; never raises."""
+    from gaitlab.analysis.support import convex_hull_xy
+
+    assert convex_hull_xy is support_polygon
+    v = convex_hull_xy(SQUARE)
+    assert len(v) == 4 and 0.5 * np.sum(v[:, 0] * np.roll(v[:, 1], -1) - np.roll(v[:, 0], -1) * v[:, 1]) == 1.0
+    line = np.column_stack([np.linspace(0, 0.2, 5), np.full(5, 0.05)])  # collinear: Qhull would raise
+    np.testing.assert_allclose(sorted(convex_hull_xy(line)[:, 0]), [0.0, 0.2])
+    assert convex_hull_xy(np.tile([[0.1, 0.2]], (4, 1))).shape == (1, 2)
+    assert convex_hull_xy(np.zeros((0, 2))).shape == (0, 2)
+    assert convex_hull_xy(np.zeros((2, 3, 2)) + [[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]]).shape == (3, 2)
