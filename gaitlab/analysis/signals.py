@@ -46,8 +46,9 @@ class GaitSignals:
     heel_strike_idx, toe_off_idx : per side, a sorted int array of step indices.
     stride_index : (N, 2) int stride number per side (-1 before the first heel strike).
     gait_cycle_pct : (N, 2) percent of the current stride (0-100), NaN outside strides.
-    params : the thresholds and filter settings used (force_threshold_bw and the resulting
-        force_threshold_n, body_weight_n, debounce_ms, ...).
+    params : the thresholds and filter settings used: every field of
+        :class:`gaitlab.analysis.params.AnalysisParams` (``derivative`` as ``momentum_derivative``),
+        the newtons they give (force_threshold_n, ...), body_weight_n and the log's gravity_m_s2.
     """
 
     com_in_world_m: np.ndarray
