@@ -179,6 +179,21 @@ def test_recording_verifies_and_has_one_recording_and_blueprint(recording):
     assert len(reader.blueprints()) == 1
 
 
+def test_floor_is_the_viewers_line_grid_on_z_0(walk, recording):
+    """The 3D view draws rerun's own LineGrid3D (0.5 m, plane z = 0); no floor entity is logged."""
+    from rerun.blueprint import Spatial3DView
+
+    log, _, _ = walk
+    blueprint = record.default_blueprint(log)
+    views = [v for v in blueprint.root_container.contents[0].contents if isinstance(v, Spatial3DView)]
+    assert len(views) == 1
+    grid = views[0].properties["LineGrid3D"]
+    assert grid.spacing.as_arrow_array().to_pylist() == [record.GROUND_GRID_SPACING_M] == [0.5]
+    assert grid.plane.as_arrow_array().to_pylist() == [[0.0, 0.0, 1.0, 0.0]]  # normal +z, distance 0
+    assert grid.visible.as_arrow_array().to_pylist() == [True]
+    assert not any(ch.entity_path.startswith("/world/ground") for ch in _chunks(recording))
+
+
 def test_time_series_are_full_rate_and_3d_is_100_hz(walk, recording):
     log, signals, _ = walk
     n = log.n_filled
@@ -226,8 +241,8 @@ def test_values_and_timelines_match_the_log(walk, recording):
                                log.link_frame_position_in_world_m[steps_3d, foot], atol=1e-6)
     # spheres: 16 per row, coloured red exactly where the log's normal force exceeds the threshold
     steps_s, colors = _column(chunks, "/world/contact/spheres", "Points3D:colors")
-    touching = np.array(colors) == record._rgba((220, 30, 30))
-    assert np.array_equal(touching, log.sphere_normal_force_n[steps_s] > record.CONTACT_FORCE_N)
+    touching = np.array(colors) == record.rgba((220, 30, 30))
+    assert np.array_equal(touching, log.sphere_normal_force_n[steps_s] > record.contact_force_n(log, signals))
 
 
 def test_failure_midway_leaves_a_recording_that_verifies(walk, tmp_path, monkeypatch):

@@ -35,33 +35,28 @@ from pathlib import Path
 import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
-from scipy.spatial import ConvexHull, QhullError
 
+from gaitlab.analysis.params import SPHERE_CONTACT_BW
+from gaitlab.analysis.runs import run_starts
+from gaitlab.analysis.support import convex_hull_xy
 from gaitlab.analysis.signals import PHASE_LABELS, PHASE_NAMES, GaitSignals
 from gaitlab.errors import GaitlabError, InputError
 from gaitlab.model.body import SIDES, SWITCHES, BodySpec
+from gaitlab.output.style import PHASE_RGB, SIDE_RGB, SIDE_RGB_LIGHT, SIDE_WORD, STATE_RGB
 from gaitlab.simlog import SimLog
 
 APPLICATION_ID = "gaitlab"
 RECORDING_FILE = "recording.rrd"
 
-#: A sphere counts as touching the ground above this normal force (N), for colours and polygon.
-CONTACT_FORCE_N = 1.0
+#: Line spacing of the floor grid (z = 0) of the 3D view, m.
+GROUND_GRID_SPACING_M = 0.5
 #: Length of the normal-force arrows per newton (m/N).
 ARROW_M_PER_N = 0.0005
 
-_SIDE_WORD = {"l": "left", "r": "right"}
-_SIDE_RGB = {"l": (31, 119, 180), "r": (214, 39, 40)}
-_SIDE_RGB_LIGHT = {"l": (150, 190, 230), "r": (240, 150, 150)}
-#: Phase colours, in PHASE_NAMES order (S, H, F, P).
-_PHASE_RGB = ((170, 170, 170), (230, 85, 13), (49, 163, 84), (117, 107, 177))
-#: Colours of the extra state lanes' values (matplotlib's tab10).
-_STATE_RGB = ((31, 119, 180), (255, 127, 14), (44, 160, 44), (214, 39, 40), (148, 103, 189),
-              (140, 86, 75), (227, 119, 194), (127, 127, 127), (188, 189, 34), (23, 190, 207))
 _SKIN, _JOINT, _FOOT = (217, 184, 140), (89, 115, 191), (64, 64, 64)
 
 
-def _rgba(rgb, alpha: int = 255) -> int:
+def rgba(rgb, alpha: int = 255) -> int:
     """0xRRGGBBAA of an (r, g, b) 0-255 colour."""
     r, g, b = rgb
     return (r << 24) | (g << 16) | (b << 8) | alpha
@@ -69,7 +64,7 @@ def _rgba(rgb, alpha: int = 255) -> int:
 
 def _colors(rgbs, alpha: int = 255) -> np.ndarray:
     """(k,) uint32 0xRRGGBBAA colours (the dtype tells rerun they are packed)."""
-    return np.array([_rgba(c, alpha) for c in rgbs], dtype=np.uint32)
+    return np.array([rgba(c, alpha) for c in rgbs], dtype=np.uint32)
 
 
 class _Writer:
@@ -112,7 +107,7 @@ class _Writer:
         codes = np.asarray(codes)[: self.n]
         self.stream.log(entity, rr.StateConfiguration(values=list(values), labels=list(labels),
                                                       colors=_colors(colors)), static=True)
-        change = np.flatnonzero(np.r_[True, codes[1:] != codes[:-1]]) if codes.size else np.zeros(0, int)
+        change = run_starts(codes)
         states = np.asarray(values, dtype=object)[codes[change]]
         lookup = dict(zip(change.tolist(), states.tolist()))
         self.send(entity, change, lambda rows: rr.StateChange.columns(state=[lookup[r] for r in rows.tolist()]))
@@ -153,13 +148,7 @@ def _support_polygons(points_xy: np.ndarray, loaded: np.ndarray) -> list[np.ndar
     """Closed outline (k+1, 3) of the contacting spheres per row, or an empty (0, 3) array."""
     out = []
     for pts, mask in zip(points_xy, loaded):
-        p = pts[mask]
-        if len(p) >= 3:
-            try:
-                p = p[ConvexHull(p).vertices]
-            except QhullError:  # collinear: the outline is the segment between the extremes
-                order = np.argsort(p[:, np.argmax(np.ptp(p, axis=0))])
-                p = p[[order[0], order[-1]]]
+        p = convex_hull_xy(pts[mask])  # collinear: a segment's two ends; coincident: one point
         if len(p) == 0:
             out.append(np.zeros((0, 3)))
             continue
@@ -182,10 +171,10 @@ def _log_time_series(w: _Writer, log: SimLog, signals: GaitSignals) -> None:
     w.series("plots/zmp_margin_m", signals.zmp_margin_m[:n], ["ZMP margin"], [(0, 0, 0)])
     w.series("plots/normal_force_n",
              np.column_stack([signals.foot_normal_force_n[:n], signals.total_normal_force_n[:n]]),
-             ["left", "right", "total"], [_SIDE_RGB["l"], _SIDE_RGB["r"], (0, 0, 0)])
-    w.series("plots/basograph", signals.basograph[:n], ["left", "right"], [_SIDE_RGB[s] for s in SIDES])
+             ["left", "right", "total"], [SIDE_RGB["l"], SIDE_RGB["r"], (0, 0, 0)])
+    w.series("plots/basograph", signals.basograph[:n], ["left", "right"], [SIDE_RGB[s] for s in SIDES])
     for s, side in enumerate(SIDES):
-        w.series(f"plots/switches/{_SIDE_WORD[side]}", signals.switch_closed[:n, s].astype(float),
+        w.series(f"plots/switches/{SIDE_WORD[side]}", signals.switch_closed[:n, s].astype(float),
                  [f"{side} {sw}" for sw in SWITCHES], [(230, 85, 13), (49, 163, 84), (117, 107, 177)])
     n_act = log.q_target_rad.shape[1]
     for joint in _joint_types(log.joint_names):
@@ -195,14 +184,14 @@ def _log_time_series(w: _Writer, log: SimLog, signals: GaitSignals) -> None:
             if j < n_act:
                 angles.append(log.q_target_rad[:n, j])
                 angle_names.append(f"{side}_{joint} target")
-                colors.append(_SIDE_RGB_LIGHT[side])
+                colors.append(SIDE_RGB_LIGHT[side])
             angles.append(log.q_rad[:n, j])
             angle_names.append(f"{side}_{joint} actual")
-            colors.append(_SIDE_RGB[side])
+            colors.append(SIDE_RGB[side])
             torques.append(log.torque_nm[:n, j])
         w.series(f"plots/joint_angle_deg/{joint}", np.degrees(np.column_stack(angles)), angle_names, colors)
         w.series(f"plots/torque_nm/{joint}", np.column_stack(torques), [f"{s}_{joint}" for s in SIDES],
-                 [_SIDE_RGB[s] for s in SIDES])
+                 [SIDE_RGB[s] for s in SIDES])
     if log.rig:
         w.series("plots/rig_moment_nm", log.rig_moment_nm[:n], ["Mx", "My", "Mz"],
                  [(214, 39, 40), (44, 160, 44), (31, 119, 180)])
@@ -216,20 +205,19 @@ def _joint_types(joint_names) -> list[str]:
 def _log_states(w: _Writer, signals: GaitSignals, extra_states: dict | None) -> None:
     labels = [f"{name} {label}" for name, label in zip(PHASE_NAMES, PHASE_LABELS)]
     for s, side in enumerate(SIDES):
-        w.states(f"phases/{_SIDE_WORD[side]}", signals.phase[: w.n, s], PHASE_NAMES, labels, _PHASE_RGB)
+        w.states(f"phases/{SIDE_WORD[side]}", signals.phase[: w.n, s], PHASE_NAMES, labels, PHASE_RGB)
     for name, values in (extra_states or {}).items():
         values = np.asarray(values)
         if values.shape[:1] != (w.n,):
             raise InputError(f"extra_states[{name!r}]: needs one value per step ({w.n}), got shape {values.shape}")
         unique, codes = np.unique(values.astype(str), return_inverse=True)
-        palette = [_STATE_RGB[i % len(_STATE_RGB)] for i in range(len(unique))]
+        palette = [STATE_RGB[i % len(STATE_RGB)] for i in range(len(unique))]
         w.states(f"states/{name}", codes, unique.tolist(), unique.tolist(), palette)
 
 
 def _log_world(w: _Writer, log: SimLog, signals: GaitSignals, spec: BodySpec, rows: np.ndarray) -> None:
     stream = w.stream
     stream.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
-    _ground_grid(stream, log)
     _link_shapes(stream, spec, log.link_names)
     pos, quat = log.link_frame_position_in_world_m, log.link_orientation_xyzw
     for l_, link in enumerate(log.link_names):
@@ -238,8 +226,8 @@ def _log_world(w: _Writer, log: SimLog, signals: GaitSignals, spec: BodySpec, ro
 
     n_s = len(log.sphere_names)
     force = log.sphere_normal_force_n
-    loaded = force > CONTACT_FORCE_N
-    touching, free = _rgba((220, 30, 30)), _rgba((150, 150, 150), 160)
+    loaded = force > contact_force_n(log, signals)
+    touching, free = rgba((220, 30, 30)), rgba((150, 150, 150), 160)
     stream.log("world/contact/spheres", rr.Points3D.from_fields(radii=[log.sphere_radius_m]), static=True)
     w.send("world/contact/spheres", rows, lambda r: rr.Points3D.columns(
         positions=log.sphere_center_in_world_m[r].reshape(-1, 3),
@@ -266,7 +254,7 @@ def _log_world(w: _Writer, log: SimLog, signals: GaitSignals, spec: BodySpec, ro
     if not log.rig:
         points("world/contact/zmp_model", zmp(signals.zmp_model_in_world_m), (127, 127, 127), 0.008)
     for s, side in enumerate(SIDES):
-        points(f"world/contact/cop_{_SIDE_WORD[side]}", zmp(signals.cop_in_world_m[:, s]), _SIDE_RGB[side], 0.008)
+        points(f"world/contact/cop_{SIDE_WORD[side]}", zmp(signals.cop_in_world_m[:, s]), SIDE_RGB[side], 0.008)
     com = signals.com_in_world_m
     points("world/com", com, (44, 160, 44), 0.025)
     points("world/com_ground", np.column_stack([com[:, :2], np.full(len(com), lift)]), (44, 160, 44), 0.01)
@@ -280,21 +268,17 @@ def _log_world(w: _Writer, log: SimLog, signals: GaitSignals, spec: BodySpec, ro
         np.array([1 if len(by_row[i]) else 0 for i in r.tolist()], dtype=np.int64)))
 
 
-def _ground_grid(stream: rr.RecordingStream, log: SimLog, spacing_m: float = 0.5) -> None:
-    """A static floor grid covering the ground the robot walked on (z = 0)."""
-    n = log.n_filled
-    xy = log.base_position_in_world_m[:n, :2] if n else np.zeros((1, 2))
-    lo = np.floor((np.nanmin(xy, axis=0) - 1.0) / spacing_m) * spacing_m
-    hi = np.ceil((np.nanmax(xy, axis=0) + 1.0) / spacing_m) * spacing_m
-    xs, ys = np.arange(lo[0], hi[0] + 1e-9, spacing_m), np.arange(lo[1], hi[1] + 1e-9, spacing_m)
-    strips = [[[x, lo[1], 0], [x, hi[1], 0]] for x in xs] + [[[lo[0], y, 0], [hi[0], y, 0]] for y in ys]
-    stream.log("world/ground", rr.LineStrips3D(strips, colors=_colors([(200, 200, 200)]), radii=[0.001]), static=True)
+def contact_force_n(log: SimLog, signals: GaitSignals) -> float:
+    """Normal force (N) above which a sphere is drawn touching and joins the support polygon: the
+    analysis's per-sphere contact threshold (``signals.params["contact_threshold_n"]``, else
+    :data:`gaitlab.analysis.params.SPHERE_CONTACT_BW` of the log's body weight)."""
+    return float(signals.params.get("contact_threshold_n", SPHERE_CONTACT_BW * log.body_weight_n))
 
 
 def default_blueprint(log: SimLog, extra_states: dict | None = None) -> rrb.Blueprint:
     """The layout embedded in the recording: 3D view and state lanes left, time series tabs right."""
     ts = rrb.TimeSeriesView
-    words = [_SIDE_WORD[s] for s in SIDES]
+    words = [SIDE_WORD[s] for s in SIDES]
     zmp = rrb.Vertical(ts(name="ZMP x (m)", contents=["plots/zmp_x_m", "plots/com_x_m"]),
                        ts(name="ZMP y (m)", contents=["plots/zmp_y_m", "plots/com_y_m"]),
                        ts(name="ZMP margin to support polygon (m)", contents=["plots/zmp_margin_m"]), name="ZMP")
@@ -311,7 +295,9 @@ def default_blueprint(log: SimLog, extra_states: dict | None = None) -> rrb.Blue
     if log.rig:
         tabs.append(ts(name="Rig moment (N·m)", contents=["plots/rig_moment_nm"]))
     lanes = ["phases/**"] + (["states/**"] if extra_states else [])
-    left = rrb.Vertical(rrb.Spatial3DView(name="Robot", origin="world"),
+    grid = rrb.LineGrid3D(visible=True, spacing=GROUND_GRID_SPACING_M, plane=rr.components.Plane3D.XY,
+                          color=rgba((200, 200, 200)))  # the viewer's own grid: the floor z = 0
+    left = rrb.Vertical(rrb.Spatial3DView(name="Robot", origin="world", line_grid=grid),
                         rrb.StateTimelineView(name="Gait phases", contents=lanes), row_shares=[3, 1])
     return rrb.Blueprint(rrb.Horizontal(left, rrb.Tabs(*tabs), column_shares=[1, 1]), collapse_panels=False)
 
