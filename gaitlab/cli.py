@@ -14,6 +14,8 @@ import os
 import sys
 from pathlib import Path
 
+from gaitlab.model.body import SAGITTAL_LOCK
+
 EXIT_USAGE, EXIT_FAULT, EXIT_INTERRUPTED = 2, 1, 130
 
 
@@ -91,7 +93,7 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--servo", choices=("impedance", "motor"), default="impedance",
                    help="impedance (default): joint impedance with inverse-dynamics feed-forward and trunk "
                         "feedback; motor: PyBullet's stiff position motor (the thesis's practically rigid joints)")
-    g.add_argument("--lock", default=",".join(("hip_roll", "hip_yaw", "ankle_roll")), metavar="JOINTS",
+    g.add_argument("--lock", default=",".join(SAGITTAL_LOCK), metavar="JOINTS",
                    help="experiment 3: comma-separated joints held at zero on both legs "
                         "(default hip_roll,hip_yaw,ankle_roll)")
     g = p.add_argument_group("experiment 1 (walking pattern)")

@@ -13,6 +13,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from gaitlab.constants import STANDARD_GRAVITY_M_S2
+
+
 @dataclass(frozen=True)
 class TrunkFeedback:
     """Task-space feedback that keeps the trunk on its planned path, through the stance legs.
@@ -88,7 +91,7 @@ class BalanceFeedback:
 
 
 def dcm_gains(mass_kg: float, com_height_m: float, rate_per_s: float,
-              gravity_m_s2: float = 9.81) -> tuple[float, float]:
+              gravity_m_s2: float = STANDARD_GRAVITY_M_S2) -> tuple[float, float]:
     """Horizontal CoM stiffness (N/m) and damping (N·s/m) of DCM tracking at ``rate_per_s`` (1/s).
 
     ``ξ̇ = ω (ξ − p)``; moving the CoP by ``Δp = (1 + k/ω) Δξ`` gives ``Δξ̇ = −k Δξ``; the CoP shift is

@@ -11,6 +11,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from gaitlab.constants import STANDARD_GRAVITY_M_S2
 from gaitlab.errors import InputError
 from gaitlab.model.body import ACTUATED_JOINTS, LEG_JOINTS
 
@@ -51,7 +52,7 @@ class SimParams:
     """
 
     dt_s: float = 0.001
-    gravity_m_s2: float = 9.81
+    gravity_m_s2: float = STANDARD_GRAVITY_M_S2
     friction: float = 0.9
     contact_stiffness_n_m: float = 2.0e5
     contact_damping_n_s_m: float = 1.0e3

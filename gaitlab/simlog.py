@@ -17,6 +17,7 @@ from dataclasses import dataclass, field, fields
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from gaitlab.constants import STANDARD_GRAVITY_M_S2
 from gaitlab.errors import InputError
 
 
@@ -99,7 +100,7 @@ class SimLog:
     n_filled: int = 0
     meta: dict = field(default_factory=dict)
     sphere_on_toe: np.ndarray | None = None
-    gravity_m_s2: float = 9.81
+    gravity_m_s2: float = STANDARD_GRAVITY_M_S2
 
     STATIC = ("dt_s", "joint_names", "link_names", "link_mass_kg", "link_inertia_diag_kg_m2",
               "sphere_names", "sphere_side", "sphere_switch", "sphere_radius_m", "rig", "n_filled", "meta",
@@ -109,7 +110,7 @@ class SimLog:
     def empty(cls, n_steps: int, dt_s: float, joint_names, link_names, link_mass_kg,
               link_inertia_diag_kg_m2, sphere_names, sphere_side, sphere_switch,
               sphere_radius_m: float, rig: bool, n_actuated: int = 12, sphere_on_toe=None,
-              gravity_m_s2: float = 9.81) -> "SimLog":
+              gravity_m_s2: float = STANDARD_GRAVITY_M_S2) -> "SimLog":
         """Preallocate a log for ``n_steps`` rows (zeros; orientations identity)."""
         n, j, l_, s = n_steps, len(joint_names), len(link_names), len(sphere_names)
         z = lambda *shape: np.zeros(shape)  # noqa: E731

@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from gaitlab.analysis.params import STANDARD_GRAVITY_M_S2  # a --body-mass, or a run without config.json
+from gaitlab.constants import STANDARD_GRAVITY_M_S2  # a --body-mass, or a run without config.json
 from gaitlab.errors import InputError
 
 VALIDATION_FILE = "validation.json"

@@ -1,4 +1,5 @@
-"""The package's shape (issue 12): no module reaches into another's private names; the runs stay small."""
+"""The package's shape (issue 12): one pinocchio and one PyBullet module, the body's geometry read in the
+model only, no module reaching into another's private names, modules small (with named exceptions)."""
 
 from __future__ import annotations
 
@@ -10,6 +11,14 @@ import pytest
 PACKAGE = Path(__file__).resolve().parents[1] / "gaitlab"
 #: Longest module allowed in gaitlab/experiments/ (one concept each), lines.
 EXPERIMENT_MODULE_MAX_LINES = 300
+#: Longest module allowed anywhere else, lines: "about 300", a quarter over at most.
+MODULE_MAX_LINES = 375
+#: Modules allowed to be longer, each one concept that needs the room.
+LONG_MODULES = {
+    "gaitlab/sim.py": "the PyBullet boundary: the Simulator class (spawn, servo command, contact read, faults)",
+}
+#: The body's geometry (sphere and link offsets): attributes only the model reads.
+GEOMETRY_ATTRIBUTES = {"spheres", "x_m", "medial_m", "sphere_center_z_m"}
 
 
 def _modules() -> list[Path]:
@@ -35,8 +44,6 @@ def _private_imports(path: Path) -> list[str]:
     return found
 
 
-@pytest.mark.xfail(strict=False, reason="output/walk_figures.py imports figures._STYLE etc., motion/preview.py "
-                   "lipm._Timeline: owned by other branches, flipped to strict after the merge")
 def test_no_module_imports_a_private_name_of_another():
     found = [hit for path in _modules() for hit in _private_imports(path)]
     assert not found, "private names used across modules:\n" + "\n".join(found)
@@ -56,3 +63,42 @@ def test_every_module_says_what_it_is():
     missing += [str(p.relative_to(PACKAGE.parent)) for p in (PACKAGE / "tools").glob("*.py")
                 if ast.get_docstring(ast.parse(p.read_text())) is None]
     assert not missing, f"modules without a docstring: {missing}"
+
+
+def _imported_top_modules(path: Path) -> set[str]:
+    names = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            names |= {a.name.split(".")[0] for a in node.names}
+        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            names.add(node.module.split(".")[0])
+    return names
+
+
+def _rel(path: Path) -> str:
+    return str(path.relative_to(PACKAGE.parent))
+
+
+def test_one_module_imports_pinocchio_and_one_pybullet():
+    pinocchio = [_rel(p) for p in _modules() if "pinocchio" in _imported_top_modules(p)]
+    pybullet = [_rel(p) for p in _modules() if "pybullet" in _imported_top_modules(p)]
+    assert pinocchio == ["gaitlab/model/dynamics.py"]
+    assert pybullet == ["gaitlab/sim.py"]  # pybullet_data (the embedded clip's package) is a different module
+
+
+def test_only_the_model_reads_the_bodys_geometry():
+    found = []
+    for path in _modules():
+        if path.parent.name == "model":
+            continue
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Attribute) and node.attr in GEOMETRY_ATTRIBUTES:
+                found.append(f"{_rel(path)}:{node.lineno}: .{node.attr}")
+    assert not found, "geometry re-derived outside gaitlab/model:\n" + "\n".join(found)
+
+
+def test_modules_are_small_or_named():
+    sizes = {_rel(p): len(p.read_text().splitlines()) for p in _modules()}
+    too_long = {m: n for m, n in sizes.items() if n > MODULE_MAX_LINES and m not in LONG_MODULES}
+    assert not too_long, f"over {MODULE_MAX_LINES} lines without a reason in LONG_MODULES: {too_long}"
+    assert all(m in sizes for m in LONG_MODULES), "LONG_MODULES names a module that no longer exists"

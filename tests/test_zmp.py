@@ -175,8 +175,6 @@ def test_walk_at_g_9_multibody_zmp_agrees_with_contact_zmp(walk_at_g9):
     assert wrong > WRONG_G_RMS_MM > rms
 
 
-@pytest.mark.xfail(strict=True, reason="gaitlab/experiments.py experiment_1 does not yet pass params.gravity_m_s2 "
-                                       "to plan_walk (walk_options); plan_walk already takes gravity_m_s2")
 def test_walk_at_g_9_is_planned_for_g_9(walk_at_g9):
     """The pattern (its LIPM / cart-table dynamics and point-mass ZMP) uses the simulation's g."""
     assert walk_at_g9.extra["plan"].parameters["gravity_m_s2"] == 9.0

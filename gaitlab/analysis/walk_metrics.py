@@ -9,7 +9,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from gaitlab.analysis.runs import run_starts
 from gaitlab.model import ACTUATED_JOINTS, LEG_JOINTS, BodySpec
+from gaitlab.params import FaultLimits
 from gaitlab.simlog import SimLog
 
 #: Touch-down window for the touch-down torque peaks: from this long before a planned touch-down ...
@@ -85,10 +87,11 @@ def walk_metrics(spec: BodySpec, plan, log: SimLog, signals, ff=None, *,
     n = log.n_filled
     # Touch-downs planned: the support switching to a foot; completed when the run got past them.
     support = plan.support
-    touchdowns = np.flatnonzero((support[1:] >= 0) & (support[1:] != support[:-1])) + 1
+    touchdowns = run_starts(support)[1:]
+    touchdowns = touchdowns[support[touchdowns] >= 0]
     steps_completed = int(np.sum(touchdowns < n))
     trunk_z = log.link_frame_position_in_world_m[:n, 0, 2]
-    fell = bool(np.any(trunk_z < 0.7 * plan.initial_trunk_position_in_world_m[2]))
+    fell = bool(np.any(trunk_z < FaultLimits().fall_height_fraction * plan.initial_trunk_position_in_world_m[2]))
     # IK against the URDF's kinematics, every IK_CHECK_EVERY steps of the plan.
     rows = ik_check_rows(len(plan.q_rad))
     errors = []

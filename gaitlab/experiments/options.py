@@ -12,11 +12,11 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 
 from gaitlab.errors import InputError
-from gaitlab.model import LEG_JOINTS
-from gaitlab.sim import SimParams
+from gaitlab.model import LEG_JOINTS, SAGITTAL_LOCK
+from gaitlab.params import SimParams
 
 #: The exoskeleton's default constraint set (experiment 3): joints held at zero on both legs.
-DEFAULT_LOCK = ("hip_roll", "hip_yaw", "ankle_roll")
+DEFAULT_LOCK = SAGITTAL_LOCK
 
 #: Retarget modes of a replay: ``stance`` (default; :func:`gaitlab.motion.retarget.retarget`) or
 #: ``none`` (the source angles as they are: the thesis's replay).

@@ -67,7 +67,7 @@ def experiment_1(options: WalkOptions | None = None, *, out=None, runs_root=RUNS
     step_period_s = WALK_STEP_PERIOD_S if options.step_period_s is None else options.step_period_s
     walk_options = dict(pattern=pattern, steps=options.steps, dt_s=params.dt_s, step_length_m=step_length_m,
                         step_period_s=step_period_s, contact_stiffness_n_m=params.contact_stiffness_n_m,
-                        toe_stiffness_nm_rad=params.toe_stiffness_nm_rad)
+                        toe_stiffness_nm_rad=params.toe_stiffness_nm_rad, gravity_m_s2=params.gravity_m_s2)
     plan = plan_walk(spec, **walk_options)
     urdf = urdf_for(spec, rig=False)
     ff = None

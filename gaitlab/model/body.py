@@ -25,6 +25,10 @@ SIDES = ("l", "r")
 #: Actuated joints of one leg, in chain order trunk -> foot.
 LEG_JOINTS = ("hip_yaw", "hip_roll", "hip_pitch", "knee", "ankle_pitch", "ankle_roll")
 
+#: The joints an exoskeleton frame holds at zero on both legs so each leg stays in its hip's
+#: sagittal plane: experiment 3's default constraint set and the sagittal retarget's trigger.
+SAGITTAL_LOCK = ("hip_roll", "hip_yaw", "ankle_roll")
+
 #: The 12 actuated joints in the order every array in gaitlab uses.
 ACTUATED_JOINTS = tuple(f"{s}_{j}" for s in SIDES for j in LEG_JOINTS)
 

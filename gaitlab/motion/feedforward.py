@@ -28,6 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from gaitlab.constants import STANDARD_GRAVITY_M_S2
 from gaitlab.model.body import SIDES, BodySpec
 from gaitlab.model.dynamics import BodyModel, ContactForce
 from gaitlab.model.geometry import link_coms_m
@@ -90,7 +91,7 @@ def planned_com(model: BodyModel, q_rad: np.ndarray, toe_rad: np.ndarray, trunk_
 
 
 def feedforward(plan: ReplayPlan, spec: BodySpec, model: BodyModel, *, contact_stiffness_n_m: float,
-                toe_stiffness_nm_rad: float, gravity_m_s2: float = 9.81) -> FeedForward:
+                toe_stiffness_nm_rad: float, gravity_m_s2: float = STANDARD_GRAVITY_M_S2) -> FeedForward:
     """Ground forces and feed-forward torques of a replay plan (module docstring).
 
     Parameters
@@ -170,7 +171,7 @@ def feedforward(plan: ReplayPlan, spec: BodySpec, model: BodyModel, *, contact_s
 
 
 def standing_feedforward(model: BodyModel, spec: BodySpec, q_rad: np.ndarray, trunk_in_world_m: np.ndarray,
-                         gravity_m_s2: float = 9.81) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+                         gravity_m_s2: float = STANDARD_GRAVITY_M_S2) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Joint torques (12,) N·m that hold a posture standing still on both feet, the base's residual (6,)
     and the (12, 3) map of a force on the trunk to the legs' torques (half on each foot).
 
@@ -232,7 +233,7 @@ def _skew(v: np.ndarray) -> np.ndarray:
     return out
 
 
-def walk_feedforward(plan, model: BodyModel, *, gravity_m_s2: float = 9.81) -> WalkFeedForward:
+def walk_feedforward(plan, model: BodyModel, *, gravity_m_s2: float = STANDARD_GRAVITY_M_S2) -> WalkFeedForward:
     """Feed-forward torques of a planned walk from the plan's own contact forces.
 
     1. The ground force that moves the plan's whole-body CoM (pinocchio, free-flyer model):

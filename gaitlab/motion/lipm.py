@@ -38,7 +38,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.interpolate import BPoly
 
-from gaitlab.analysis.params import STANDARD_GRAVITY_M_S2
+from gaitlab.constants import STANDARD_GRAVITY_M_S2
 from gaitlab.errors import InputError
 from gaitlab.motion.swing import SwingPhase
 from gaitlab.motion.timeline import Timeline, point_mass_zmp, samples  # noqa: F401 (samples, point_mass_zmp: re-exported)

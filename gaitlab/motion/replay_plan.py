@@ -8,7 +8,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from gaitlab.constants import STANDARD_GRAVITY_M_S2
 from gaitlab.errors import InputError
+from gaitlab.model.body import SAGITTAL_LOCK
 
 #: Zero-phase low-pass of the planned vertical load that shapes the loaded feet, Hz.
 LOAD_LOWPASS_HZ = 8.0
@@ -26,7 +28,7 @@ SINK_SMOOTHING_S = 0.03
 OUTER_PASSES = 3
 
 #: Joints an exoskeleton frame locks in the sagittal retarget.
-SAGITTAL_LOCKS = ("hip_roll", "hip_yaw", "ankle_roll")
+SAGITTAL_LOCKS = SAGITTAL_LOCK
 
 
 @dataclass(frozen=True)
@@ -63,7 +65,7 @@ class RetargetParams:
     iterations: int = 5
     contact_stiffness_n_m: float = 2.0e5
     toe_stiffness_nm_rad: float = 0.6 * 180.0 / math.pi
-    gravity_m_s2: float = 9.81
+    gravity_m_s2: float = STANDARD_GRAVITY_M_S2
 
     def __post_init__(self) -> None:
         for name in ("acceleration_weight_deg_per_m_s2", "soft_reach_m", "swing_blend_s", "approach_s",

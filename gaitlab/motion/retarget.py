@@ -54,6 +54,7 @@ import numpy as np
 from scipy.signal import butter, sosfiltfilt
 from scipy.spatial.transform import Rotation
 
+from gaitlab.analysis.runs import true_runs
 from gaitlab.errors import InputError
 from gaitlab.model.body import ACTUATED_JOINTS, SIDES, BodySpec, joint_limits_rad
 from gaitlab.motion.planted_feet import source_feet, stance_feet
@@ -62,7 +63,7 @@ from gaitlab.motion.replay_plan import (
     RetargetParams,
 )
 from gaitlab.motion.retarget_swing import swing_corrections, swing_lift
-from gaitlab.motion.stance import load_share, runs, source_stance
+from gaitlab.motion.stance import load_share, source_stance
 from gaitlab.motion.trial import JointTrial
 from gaitlab.motion.trunk_solve import ReachLimitedLegs, initial_footholds, solve_trunk
 
@@ -132,7 +133,7 @@ def retarget(trial: JointTrial, spec: BodySpec, body_mass_kg: float, com_fn, *,
     euler = {s: Rotation.from_matrix(rotation_src[s]).as_euler("ZYX") for s in SIDES}
     yaw = {s: euler[s][:, 0] for s in SIDES}
     pitch = {s: euler[s][:, 1] for s in SIDES}
-    stances = {s: runs(stance[:, k]) for k, s in enumerate(SIDES)}
+    stances = {s: true_runs(stance[:, k]) for k, s in enumerate(SIDES)}
     stance_id = {s: np.full(n, -1) for s in SIDES}
     for s in SIDES:
         for j, (a, b) in enumerate(stances[s]):
@@ -224,7 +225,7 @@ def source_plan(trial: JointTrial, spec: BodySpec, *, params: RetargetParams = R
     stance, walking_speed, stance_rule = source_stance(trial, spec, dt_s)
     share = load_share(stance)
     ankle_src, rotation_src = source_feet(spec, q_src, False)
-    stances = {s: runs(stance[:, k]) for k, s in enumerate(SIDES)}
+    stances = {s: true_runs(stance[:, k]) for k, s in enumerate(SIDES)}
     stance_id = {s: np.full(n, -1) for s in SIDES}
     for s in SIDES:
         for j, (a, b) in enumerate(stances[s]):

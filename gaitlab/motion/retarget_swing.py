@@ -15,10 +15,10 @@ import numpy as np
 from scipy import ndimage
 from scipy.spatial.transform import Rotation
 
+from gaitlab.analysis.runs import true_runs
 from gaitlab.model.body import SIDES, BodySpec
 from gaitlab.model.geometry import sphere_sites
 from gaitlab.motion.ik import leg_link_frames
-from gaitlab.motion.stance import runs
 
 
 def _mv(matrix: np.ndarray, vector: np.ndarray) -> np.ndarray:
@@ -32,7 +32,7 @@ def swing_corrections(t, stance, ankle_src, rotation_src, ankle_plan, rotation_p
     for k, s in enumerate(SIDES):
         corr = np.hstack([ankle_plan[s] - ankle_src[s],
                           Rotation.from_matrix(np.einsum("nij,nkj->nik", rotation_plan[s], rotation_src[s])).as_rotvec()])
-        for a, b in runs(~stance[:, k]):
+        for a, b in true_runs(~stance[:, k]):
             i0, i1 = a - 1, b
             y0 = corr[i0] if i0 >= 0 else np.zeros(6)
             y1 = corr[i1] if i1 < n else np.zeros(6)
@@ -81,7 +81,7 @@ def swing_lift(spec, legs, t, stance, ankle_rel, rotation_rel, trunk, dt_s, para
         if not swing.any():
             continue
         q, _ = legs.ik(s, ankle_rel[s], rotation_rel[s])
-        for a, b in runs(swing):
+        for a, b in true_runs(swing):
             t0 = t[a - 1] if a > 0 else -math.inf
             t1 = t[b] if b < n else math.inf
             tt = t[a:b]

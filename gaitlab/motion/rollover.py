@@ -36,6 +36,7 @@ import numpy as np
 from scipy.interpolate import BPoly
 from scipy.ndimage import gaussian_filter1d
 
+from gaitlab.constants import STANDARD_GRAVITY_M_S2
 from gaitlab.errors import InputError
 from gaitlab.model.body import BodySpec
 from gaitlab.motion.foot_contact import stance_foot_offset
@@ -142,7 +143,7 @@ def plan_feet(spec: BodySpec, plan: CoMPlan, body_mass_kg: float, *, heel_strike
               toe_off_rad: float = 0.0, roll_s: float = DEFAULT_ROLL_S, heel_off_s: float = DEFAULT_HEEL_OFF_S,
               apex_m: float = 0.05, cop_heel_m: float = -0.04, cop_toe_m: float = 0.11,
               contact_stiffness_n_m: float = 2.0e5, toe_stiffness_nm_rad: float = 0.6 * 180 / np.pi,
-              gravity_m_s2: float = 9.81) -> FeetPlan:
+              gravity_m_s2: float = STANDARD_GRAVITY_M_S2) -> FeetPlan:
     """Both feet along ``plan`` (module docstring).
 
     Parameters

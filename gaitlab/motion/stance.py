@@ -28,9 +28,10 @@ import numpy as np
 from scipy import ndimage
 from scipy.signal import butter, sosfiltfilt
 
-from gaitlab.analysis.runs import true_runs as runs  # noqa: F401 (motion.retarget imports it from here)
+from gaitlab.analysis.runs import true_runs
 from gaitlab.errors import InputError
 from gaitlab.model.body import SIDES, BodySpec
+from gaitlab.model.geometry import sole_landmarks
 from gaitlab.motion.ik import foot_pose
 
 #: A foot is in stance while a sole point moves backward faster than this fraction of the walking speed.
@@ -44,8 +45,8 @@ DEBOUNCE_S = 0.05
 def sole_points_m(spec: BodySpec, side: str, q_leg_rad: np.ndarray) -> np.ndarray:
     """(N, 2, 3) heel and toe-tip sole points of one foot, trunk upright at the origin, m."""
     ankle, rotation = foot_pose(spec, side, q_leg_rad, np.zeros(3), np.eye(3))
-    heel_x = next((s.x_m for s in spec.spheres if s.switch == "heel"), -spec.heel_behind_ankle_m)
-    tip_x = spec.toe_joint_x_m + spec.toe_length_m
+    landmarks = sole_landmarks(spec)
+    heel_x, tip_x = landmarks.heel_x_m, landmarks.tip_x_m
     points = [np.array([x, 0.0, -spec.ankle_height_m]) for x in (heel_x, tip_x)]
     return np.stack([ankle + np.einsum("nij,j->ni", rotation, p) for p in points], axis=1)
 
@@ -130,7 +131,7 @@ def load_share(stance: np.ndarray) -> np.ndarray:
     st = np.asarray(stance, bool)
     n = len(st)
     share = st.astype(float)
-    for a, b in runs(st.all(axis=1)):
+    for a, b in true_runs(st.all(axis=1)):
         before = st[a - 1] if a > 0 else None
         after = st[b] if b < n else None
         if after is not None and not after.all():
@@ -162,4 +163,4 @@ def source_stance(trial, spec: BodySpec, dt_s: float) -> tuple[np.ndarray, float
 
 
 __all__ = ["CONTACT_HEIGHT_M", "DEBOUNCE_S", "LOWPASS_HZ", "SPEED_FRACTION", "detect_stance", "load_share",
-           "runs", "sole_points_m", "source_stance", "stance_from_heights"]
+           "sole_points_m", "source_stance", "stance_from_heights"]

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from gaitlab.analysis.params import STANDARD_GRAVITY_M_S2
+from gaitlab.constants import STANDARD_GRAVITY_M_S2
 from gaitlab.errors import InputError
 
 

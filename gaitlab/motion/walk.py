@@ -39,6 +39,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from gaitlab.constants import STANDARD_GRAVITY_M_S2
 from gaitlab.errors import InputError
 from gaitlab.model.body import ACTUATED_JOINTS, SIDES, BodySpec
 from gaitlab.motion.ik import ankle_from_sole, foot_pose, leg_ik, sole_from_ankle, whole_body_com_in_world
@@ -170,7 +171,7 @@ def correct_com(plan: CoMPlan, zmp_correction_m: np.ndarray, horizon_s: float = 
     if e.shape != plan.zmp_in_world_m.shape or not np.all(np.isfinite(e)):
         raise InputError(f"walk plan: zmp_correction_m must be finite with shape {plan.zmp_in_world_m.shape}")
     dt = float(plan.time_s[1] - plan.time_s[0])
-    g = float(plan.parameters.get("gravity_m_s2", 9.81))
+    g = float(plan.parameters.get("gravity_m_s2", STANDARD_GRAVITY_M_S2))
     com, vel, acc = plan.com_in_world_m.copy(), plan.com_velocity_in_world_m_s.copy(), plan.com_acceleration_in_world_m_s2.copy()
     for axis in (0, 1):
         states, _ = preview_track(-e[:, axis] + 0.0, dt, plan.com_height_m, horizon_s, g)
@@ -284,7 +285,7 @@ def plan_walk(spec: BodySpec, *, pattern: str = "lipm", steps: int = 10,
                               apex_m=swing_apex_m, cop_heel_m=planner_options.get("zmp_heel_m", -0.04),
                               cop_toe_m=planner_options.get("zmp_toe_m", 0.11),
                               contact_stiffness_n_m=contact_stiffness_n_m, toe_stiffness_nm_rad=toe_stiffness_nm_rad,
-                              gravity_m_s2=plan.parameters.get("gravity_m_s2", 9.81))
+                              gravity_m_s2=plan.parameters.get("gravity_m_s2", STANDARD_GRAVITY_M_S2))
         ankles, rotations = feet_plan.ankle_in_world_m, feet_plan.rotation_in_world
         sole = sole_from_ankle(spec, ankles, rotations)
         sole_velocity = np.gradient(sole, plan.time_s, axis=0)

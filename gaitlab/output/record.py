@@ -42,6 +42,7 @@ from gaitlab.analysis.support import convex_hull_xy
 from gaitlab.analysis.signals import PHASE_LABELS, PHASE_NAMES, GaitSignals
 from gaitlab.errors import GaitlabError, InputError
 from gaitlab.model.body import SIDES, SWITCHES, BodySpec
+from gaitlab.model.geometry import link_shapes
 from gaitlab.output.style import PHASE_RGB, SIDE_RGB, SIDE_RGB_LIGHT, SIDE_WORD, STATE_RGB
 from gaitlab.simlog import SimLog
 
@@ -114,33 +115,27 @@ class _Writer:
 
 
 def _link_shapes(stream: rr.RecordingStream, spec: BodySpec, link_names) -> None:
-    """Static link geometry in each link frame (frame at the proximal joint, as in the URDF)."""
-    lt, w, d = spec.trunk_length_m, spec.hip_width_m, spec.trunk_depth_m
-    fl, fw, h = spec.foot_length_m, spec.foot_width_m, spec.ankle_height_m
-    tl, r = spec.toe_length_m, spec.sphere_radius_m
+    """Static link geometry in each link frame (frame at the proximal joint), from the model's
+    :func:`gaitlab.model.geometry.link_shapes` (the URDF's own visuals)."""
+    shapes = link_shapes(spec)
+    colour = {"foot": _FOOT, "toe_link": _FOOT, "hip_yaw_link": _JOINT, "ankle_link": _JOINT}
     for link in link_names:
         entity = f"world/robot/{link}"
         base = link[2:] if link[:2] in ("l_", "r_") else link
-        if base == "trunk":
-            shape = rr.Boxes3D(half_sizes=[[d / 2, w / 2, lt / 2]], centers=[[0, 0, lt / 2]],
-                               colors=_colors([_SKIN]), fill_mode="solid")
-        elif base in ("thigh", "shank"):
-            length = spec.thigh_length_m if base == "thigh" else spec.shank_length_m
-            radius = spec.thigh_radius_m if base == "thigh" else spec.shank_radius_m
-            # Capsules run along +z from their translation: start at the distal end.
-            shape = rr.Capsules3D(lengths=[length - 2 * radius], radii=[radius],
-                                  translations=[[0, 0, -length + radius]], colors=_colors([_SKIN]))
-        elif base == "foot":
-            shape = rr.Boxes3D(half_sizes=[[fl / 2, fw / 2, h / 2]],
-                               centers=[[fl / 2 - spec.heel_behind_ankle_m, 0, -h / 2]],
-                               colors=_colors([_FOOT]), fill_mode="solid")
-        elif base == "toe_link":
-            shape = rr.Boxes3D(half_sizes=[[tl / 2, fw / 2, r]], centers=[[tl / 2, 0, 0]],
-                               colors=_colors([_FOOT]), fill_mode="solid")
-        elif base in ("hip_yaw_link", "ankle_link"):
-            shape = rr.Ellipsoids3D(half_sizes=[[0.03, 0.03, 0.03]], colors=_colors([_JOINT]), fill_mode="solid")
-        else:
+        if base not in shapes:
             continue
+        s, colours = shapes[base], _colors([colour.get(base, _SKIN)])
+        if s.kind == "box":
+            shape = rr.Boxes3D(half_sizes=[[x / 2 for x in s.size_m]], centers=[list(s.centre_m)],
+                               colors=colours, fill_mode="solid")
+        elif s.kind == "cylinder":  # a capsule runs along +z from its translation: start at the distal end
+            radius, length = s.size_m
+            shape = rr.Capsules3D(lengths=[length - 2 * radius], radii=[radius],
+                                  translations=[[s.centre_m[0], s.centre_m[1], s.centre_m[2] - length / 2 + radius]],
+                                  colors=colours)
+        else:
+            shape = rr.Ellipsoids3D(half_sizes=[[s.size_m[0]] * 3], centers=[list(s.centre_m)], colors=colours,
+                                    fill_mode="solid")
         stream.log(entity, shape, static=True)
 
 

@@ -53,8 +53,8 @@ SCREENSHOT_FILE = "viewer.png"
 WINDOW_PX = (1600, 1000)
 
 #: Colours the recording draws with (record.py): the phase lanes and the left/right series (RGB).
-RECORDING_RGB = {"phase_heel_strike": (230, 85, 13), "phase_foot_flat": (49, 163, 84),
-                 "phase_push_off": (117, 107, 177), "left": (31, 119, 180), "right": (214, 39, 40)}
+RECORDING_RGB = {"phase_heel_strike": PHASE_RGB[1], "phase_foot_flat": PHASE_RGB[2],
+                 "phase_push_off": PHASE_RGB[3], "left": SIDE_RGB["l"], "right": SIDE_RGB["r"]}
 #: The viewer draws some of them translucent over its background: a pixel has colour c when it
 #: lies on the line from the background to c at opacity MIN_OPACITY or more, within COLOUR_TOLERANCE.
 MIN_OPACITY = 0.6
