@@ -28,7 +28,7 @@ from gaitlab.model.dynamics import BodyModel
 from gaitlab.motion.foot_contact import loaded_spheres, stance_foot_offset
 from gaitlab.motion.ik import leg_link_frames
 from gaitlab.motion.retarget import LOAD_LOWPASS_HZ, SINK_SMOOTHING_S, ReplayPlan, RetargetParams, retarget
-from gaitlab.analysis.runs import true_runs as runs
+from gaitlab.runlength import true_runs as runs
 
 SPEC = BodySpec(name="wilson")
 DT = 0.001

@@ -26,8 +26,8 @@ from scipy.spatial.transform import Rotation
 from gaitlab.errors import InputError
 from gaitlab.model.body import ACTUATED_JOINTS, SIDES
 from gaitlab.motion.retarget import SAGITTAL_LOCKS, RetargetParams, retarget, source_plan
-from gaitlab.analysis.runs import true_runs as runs
 from gaitlab.motion.trial import JointTrial
+from gaitlab.runlength import true_runs as runs
 from replays import (DT, PARAMS, SPEC, clip_trial, com_fn, plan_of, planned_feet, rig_model, reach_shortening_m,
                      synthetic_walk, walk_trial)
 

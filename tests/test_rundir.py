@@ -9,8 +9,9 @@ import numpy as np
 import pytest
 
 from gaitlab.errors import InputError
+from gaitlab.jsonable import to_jsonable
 from gaitlab.output import rundir
-from gaitlab.output.rundir import RUNNING_MARKER, RunDir, atomic_path, new_run_id, to_json_safe
+from gaitlab.output.rundir import RUNNING_MARKER, RunDir, atomic_path, new_run_id
 
 
 def _leftovers(folder):
@@ -119,4 +120,4 @@ def test_names_cannot_leave_the_run_directory(tmp_path):
 
 def test_to_json_safe_refuses_unknown_types():
     with pytest.raises(TypeError, match="JSON"):
-        to_json_safe({"x": object()})
+        to_jsonable({"x": object()})

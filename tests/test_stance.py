@@ -21,8 +21,8 @@ import pytest
 from gaitlab.errors import InputError
 from gaitlab.model.body import SIDES, BodySpec
 from gaitlab.motion.ik import leg_ik
-from gaitlab.analysis.runs import true_runs as runs
 from gaitlab.motion.stance import detect_stance, load_share, stance_from_heights
+from gaitlab.runlength import true_runs as runs
 
 SPEC = BodySpec(name="wilson")
 DT = 0.001

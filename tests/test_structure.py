@@ -17,6 +17,11 @@ MODULE_MAX_LINES = 375
 LONG_MODULES = {
     "gaitlab/sim.py": "the PyBullet boundary: the Simulator class (spawn, servo command, contact read, faults)",
 }
+#: The layers, bottom first: a module imports only from its own layer or those below
+#: (``gaitlab/__init__.py``'s data flow). Top-level modules by name, packages by folder.
+LAYERS = (("constants", "errors", "jsonable", "runlength"), ("model",), ("motion",),
+          ("params", "feedback", "profiling", "simlog", "sim"), ("analysis",), ("output",),
+          ("validate", "experiments"), ("tools",), ("cli",))
 #: The body's geometry (sphere and link offsets): attributes only the model reads.
 GEOMETRY_ATTRIBUTES = {"spheres", "x_m", "medial_m", "sphere_center_z_m"}
 
@@ -102,3 +107,21 @@ def test_modules_are_small_or_named():
     too_long = {m: n for m, n in sizes.items() if n > MODULE_MAX_LINES and m not in LONG_MODULES}
     assert not too_long, f"over {MODULE_MAX_LINES} lines without a reason in LONG_MODULES: {too_long}"
     assert all(m in sizes for m in LONG_MODULES), "LONG_MODULES names a module that no longer exists"
+
+
+def _layer(module: str) -> int:
+    part = module.split(".")[1]
+    return next(i for i, names in enumerate(LAYERS) if part in names)
+
+
+def test_imports_go_down_the_layers():
+    upward = []
+    for path in _modules():
+        if path.name == "__init__.py" and path.parent == PACKAGE:
+            continue
+        me = _layer(".".join(path.relative_to(PACKAGE.parent).with_suffix("").parts))
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ImportFrom) and (node.module or "").startswith("gaitlab."):
+                if _layer(node.module) > me:
+                    upward.append(f"{_rel(path)}:{node.lineno}: imports {node.module}")
+    assert not upward, "imports against the data flow:\n" + "\n".join(upward)

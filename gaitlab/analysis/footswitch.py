@@ -27,10 +27,10 @@ from scipy.signal import butter, sosfiltfilt
 from gaitlab.analysis.params import (  # noqa: F401 (FORCE_THRESHOLD_BW: re-exported)
     BASOGRAPH_ORDER, CONTACT_DEBOUNCE_MS, CUTOFF_HZ, DEBOUNCE_MS, FORCE_THRESHOLD_BW,
 )
-from gaitlab.analysis.runs import run_ids, run_lengths
 from gaitlab.analysis.signals import PHASE_F, PHASE_H, PHASE_P, PHASE_S
 from gaitlab.errors import InputError
 from gaitlab.model.body import SIDES, SWITCHES
+from gaitlab.runlength import run_ids, run_lengths
 
 #: Foot regions of :func:`sphere_regions`, in index order.
 REGIONS = ("heel", "mid_met", "toe")

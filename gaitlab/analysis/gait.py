@@ -9,8 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from gaitlab.analysis.runs import run_lengths
 from gaitlab.analysis.signals import PHASE_NAMES, PHASE_S
+from gaitlab.runlength import run_lengths
 
 
 def gait_events(phase: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

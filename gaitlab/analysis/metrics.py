@@ -9,8 +9,8 @@ from gaitlab.analysis import com, footswitch, gait, support, zmp
 from gaitlab.analysis.params import SPHERE_CONTACT_BW, SUPPORT_TOLERANCE_M, AnalysisParams
 from gaitlab.analysis.signals import PHASE_S, GaitSignals
 from gaitlab.errors import InputError
+from gaitlab.jsonable import to_jsonable
 from gaitlab.model.body import SIDES
-from gaitlab.output.rundir import to_json_safe
 from gaitlab.simlog import SimLog
 
 
@@ -218,4 +218,4 @@ def common_metrics(log: SimLog, signals: GaitSignals, skip_s: float = 0.0,
         out["rig"] = {"moment_rms_nm": _rms(moment[ok]),
                       "moment_peak_nm": [_nanmax_abs(moment[ok, i]) for i in range(3)],
                       "force_rms_n": _rms(force[ok])}
-    return to_json_safe(out)
+    return to_jsonable(out)

@@ -1,4 +1,4 @@
-"""The analysis's parameters, defined once: thresholds, filter and debounce settings, and g's default.
+"""The analysis's parameters, defined once: thresholds, filter and debounce settings.
 
 :class:`AnalysisParams` gathers every setting of :func:`gaitlab.analysis.metrics.compute_signals`;
 the signals carry them (``GaitSignals.params``) and the experiments write them into

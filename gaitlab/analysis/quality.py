@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from gaitlab.analysis.runs import run_lengths
+from gaitlab.runlength import run_lengths
 
 #: Thresholds above which a run gets a quality warning.
 THRESHOLDS = {

@@ -47,9 +47,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from gaitlab.analysis.runs import true_runs
 from gaitlab.analysis.signals import SIDE_WORD
 from gaitlab.model.body import SIDES
+from gaitlab.runlength import true_runs
 KINDS = ("heel_strike", "toe_off")
 
 DEFAULT_THRESHOLD_N = 20.0

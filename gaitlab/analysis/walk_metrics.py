@@ -9,9 +9,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from gaitlab.analysis.runs import run_starts
 from gaitlab.model import ACTUATED_JOINTS, LEG_JOINTS, BodySpec
 from gaitlab.params import FaultLimits
+from gaitlab.runlength import run_starts
 from gaitlab.simlog import SimLog
 
 #: Touch-down window for the touch-down torque peaks: from this long before a planned touch-down ...

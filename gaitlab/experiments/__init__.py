@@ -7,14 +7,14 @@
   the CLI and the sweep build once, :func:`parse_lock`, DEFAULT_LOCK.
 - :mod:`~gaitlab.experiments.stand`: the standing check.
 - :mod:`~gaitlab.experiments.walk`: experiment 1 (a walking pattern on the free biped).
-- :mod:`~gaitlab.experiments.replay_plan` and :mod:`~gaitlab.experiments.replay`: experiments
+- :mod:`~gaitlab.experiments.replay_setup` and :mod:`~gaitlab.experiments.replay`: experiments
   2 and 3 (a human trial replayed on the rig; 3 with locked joints, compared with 2).
 """
 
 from gaitlab.experiments.options import (DEFAULT_LOCK, RETARGET_MODES, WALK_STEP_LENGTH_M, WALK_STEP_PERIOD_S,
                                          WALK_STEPS, ReplayOptions, WalkOptions, parse_lock)
 from gaitlab.experiments.replay import REPLAY_SKIP_S, experiment_2, experiment_3
-from gaitlab.experiments.replay_plan import CLIP_MARGIN_DEG, clip_to_limits, load_replay_trial, plan_replay
+from gaitlab.experiments.replay_setup import CLIP_MARGIN_DEG, clip_to_limits, load_replay_trial, plan_replay
 from gaitlab.experiments.runner import RUNS_ROOT, URDF_DIR, RunResult, Simulation, execute, urdf_for
 from gaitlab.experiments.stand import stand
 from gaitlab.experiments.walk import walk_balance, experiment_1

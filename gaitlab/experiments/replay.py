@@ -1,6 +1,6 @@
 """Experiments 2 and 3: a human trial's joint angles replayed on the trunk rig (thesis §3.2).
 
-Experiment 2 replays the trial (:mod:`gaitlab.experiments.replay_plan`: loaded, clipped,
+Experiment 2 replays the trial (:mod:`gaitlab.experiments.replay_setup`: loaded, clipped,
 retargeted, with its feed-forward); experiment 3 replays it with joints locked at zero
 and compares it with an experiment-2 baseline run on the same trial
 (:mod:`gaitlab.output.comparison`). Both take a :class:`ReplayOptions`.
@@ -15,10 +15,10 @@ import numpy as np
 
 from gaitlab.errors import InputError
 from gaitlab.experiments.options import DEFAULT_LOCK, ReplayOptions, options_from
-from gaitlab.experiments.replay_plan import clip_to_limits, load_replay_trial, plan_replay, planned_replay_source
+from gaitlab.experiments.replay_setup import clip_to_limits, load_replay_trial, plan_replay, planned_replay_source
 from gaitlab.experiments.runner import RUNS_ROOT, RunResult, Simulation, execute, urdf_for
+from gaitlab.jsonable import to_jsonable
 from gaitlab.model import ACTUATED_JOINTS, LEG_JOINTS, preset
-from gaitlab.output.jsonable import to_jsonable
 from gaitlab.output.rundir import RunDir
 from gaitlab.sim import Simulator, TrunkFeedback
 from gaitlab.simlog import SimLog

@@ -54,10 +54,10 @@ import numpy as np
 from scipy.signal import butter, sosfiltfilt
 from scipy.spatial.transform import Rotation
 
-from gaitlab.analysis.runs import true_runs
 from gaitlab.errors import InputError
 from gaitlab.model.body import ACTUATED_JOINTS, SIDES, BodySpec, joint_limits_rad
 from gaitlab.motion.planted_feet import source_feet, stance_feet
+from gaitlab.runlength import true_runs
 from gaitlab.motion.replay_plan import (
     FLAT_FADE_S, LOAD_LOWPASS_HZ, MAX_ROLL_RATE_DEG_S, OUTER_PASSES, SAGITTAL_LOCKS, SINK_SMOOTHING_S, ReplayPlan,
     RetargetParams,

@@ -15,10 +15,10 @@ import numpy as np
 from scipy import ndimage
 from scipy.spatial.transform import Rotation
 
-from gaitlab.analysis.runs import true_runs
 from gaitlab.model.body import SIDES, BodySpec
 from gaitlab.model.geometry import sphere_sites
 from gaitlab.motion.ik import leg_link_frames
+from gaitlab.runlength import true_runs
 
 
 def _mv(matrix: np.ndarray, vector: np.ndarray) -> np.ndarray:

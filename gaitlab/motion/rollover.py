@@ -41,6 +41,7 @@ from gaitlab.errors import InputError
 from gaitlab.model.body import BodySpec
 from gaitlab.motion.foot_contact import stance_foot_offset
 from gaitlab.motion.lipm import DOUBLE, CoMPlan
+from gaitlab.runlength import true_runs
 
 #: Default heel-strike pitch (toes up), rad.
 DEFAULT_HEEL_STRIKE_RAD = np.radians(10.0)
@@ -126,8 +127,7 @@ def smooth_within_runs(x: np.ndarray, mask: np.ndarray, sigma_samples: float) ->
     x = np.asarray(x, float)
     out = x.copy()
     mask = np.asarray(mask, bool)
-    edges = np.flatnonzero(np.diff(np.r_[0, mask.astype(np.int8), 0]))
-    for start, stop in zip(edges[::2], edges[1::2]):
+    for start, stop in true_runs(mask):
         seg = x[start:stop]
         pad = min(int(np.ceil(4 * sigma_samples)), len(seg) - 1)
         if pad < 1:

@@ -28,11 +28,11 @@ import numpy as np
 from scipy import ndimage
 from scipy.signal import butter, sosfiltfilt
 
-from gaitlab.analysis.runs import true_runs
 from gaitlab.errors import InputError
 from gaitlab.model.body import SIDES, BodySpec
 from gaitlab.model.geometry import sole_landmarks
 from gaitlab.motion.ik import foot_pose
+from gaitlab.runlength import true_runs
 
 #: A foot is in stance while a sole point moves backward faster than this fraction of the walking speed.
 SPEED_FRACTION = 0.3

@@ -31,6 +31,7 @@ from scipy.spatial.transform import Rotation
 
 from gaitlab.errors import InputError
 from gaitlab.model import ACTUATED_JOINTS, joint_axis
+from gaitlab.runlength import true_runs
 
 #: Meta key of a trial's own foot heights above its ground, (T, 2) [left, right] in m, one row per
 #: sample (sources that carry their own character's geometry: the DeepMimic clip); resampled with
@@ -170,12 +171,6 @@ def upright_hip_rotation(rotation_pelvis_in_world: Rotation, rotation_thigh_in_p
 # The one shared validation of loaded tables
 # --------------------------------------------------------------------------------------
 
-def _gap_runs(missing: np.ndarray) -> list[tuple[int, int]]:
-    """(start, stop) index ranges of consecutive True values."""
-    edges = np.diff(np.concatenate(([0], missing.astype(np.int8), [0])))
-    return list(zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)))
-
-
 def validated_columns(
     source: str,
     table: pd.DataFrame,
@@ -290,7 +285,7 @@ def validated_columns(
         nan = np.isnan(values)
         if not nan.any():
             continue
-        for start, stop in _gap_runs(nan):
+        for start, stop in true_runs(nan):
             if start == 0 or stop == len(values):
                 raise InputError(f"{source}: column {name!r}: NaN at the {'start' if start == 0 else 'end'} "
                                  f"(rows {start}-{stop - 1}) cannot be interpolated: trim those rows")

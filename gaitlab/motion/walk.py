@@ -48,6 +48,7 @@ from gaitlab.motion.preview import plan_preview_walk
 from gaitlab.motion.rollover import DEFAULT_HEEL_STRIKE_RAD, DEFAULT_TOE_OFF_RAD, FeetPlan, plan_feet
 from gaitlab.motion.swing import DEFAULT_VERTICAL_FRACTION, swing_trajectory
 from gaitlab.motion.trial import JointTrial
+from gaitlab.runlength import run_starts
 
 PATTERNS = ("lipm", "preview")
 #: Pelvis (trunk origin) height while walking when ``com_height_m`` is not given, m.
@@ -357,7 +358,7 @@ def steady_stride_window_s(plan: WalkPlan, margin_steps: float = STEADY_WINDOW_M
     InputError : a plan with fewer than three single-support phases.
     """
     phase = np.asarray(plan.phase).astype(str)
-    starts = np.flatnonzero(np.r_[True, phase[1:] != phase[:-1]])
+    starts = run_starts(phase)
     ends = np.r_[starts[1:], len(phase)][np.char.startswith(phase[starts], "single_")]
     if len(ends) < 3:
         raise InputError(f"walk plan: {len(ends)} single-support phases; a steady window needs at least 3 steps")

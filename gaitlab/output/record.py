@@ -37,13 +37,13 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from gaitlab.analysis.params import SPHERE_CONTACT_BW
-from gaitlab.analysis.runs import run_starts
-from gaitlab.analysis.support import convex_hull_xy
 from gaitlab.analysis.signals import PHASE_LABELS, PHASE_NAMES, GaitSignals
+from gaitlab.analysis.support import convex_hull_xy
 from gaitlab.errors import GaitlabError, InputError
 from gaitlab.model.body import SIDES, SWITCHES, BodySpec
 from gaitlab.model.geometry import link_shapes
 from gaitlab.output.style import PHASE_RGB, SIDE_RGB, SIDE_RGB_LIGHT, SIDE_WORD, STATE_RGB
+from gaitlab.runlength import run_starts
 from gaitlab.simlog import SimLog
 
 APPLICATION_ID = "gaitlab"

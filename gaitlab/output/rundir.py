@@ -18,15 +18,13 @@ from __future__ import annotations
 import contextlib
 import datetime as _dt
 import json
-import math
 import os
 import secrets
 from collections.abc import Iterator, Mapping
 from pathlib import Path
 
-import numpy as np
-
 from gaitlab.errors import InputError
+from gaitlab.jsonable import to_jsonable
 
 #: The values ``metrics.json["status"]`` may take.
 STATUSES = ("ok", "fell", "diverged", "tracking_lost", "interrupted", "error")
@@ -39,31 +37,6 @@ def new_run_id(now: _dt.datetime | None = None) -> str:
     """A run id: UTC timestamp to the second plus 6 random hex digits, e.g. ``20250102T030405Z-1a2b3c``."""
     now = now or _dt.datetime.now(_dt.timezone.utc)
     return f"{now.strftime('%Y%m%dT%H%M%SZ')}-{secrets.token_hex(3)}"
-
-
-def to_json_safe(obj):
-    """``obj`` with NumPy types made plain Python and NaN/inf made ``None`` (JSON ``null``).
-
-    Mappings become dicts with string keys, tuples/sets/arrays become lists, ``Path``
-    becomes ``str``. Anything else that ``json`` cannot encode raises ``TypeError``.
-    """
-    if isinstance(obj, Mapping):
-        return {str(k): to_json_safe(v) for k, v in obj.items()}
-    if isinstance(obj, np.ndarray):
-        return to_json_safe(obj.tolist())
-    if isinstance(obj, (list, tuple)):
-        return [to_json_safe(v) for v in obj]
-    if isinstance(obj, (set, frozenset)):
-        return [to_json_safe(v) for v in sorted(obj)]
-    if isinstance(obj, np.generic):
-        return to_json_safe(obj.item())
-    if isinstance(obj, float):
-        return obj if math.isfinite(obj) else None
-    if isinstance(obj, Path):
-        return str(obj)
-    if obj is None or isinstance(obj, (bool, int, str)):
-        return obj
-    raise TypeError(f"cannot write {type(obj).__name__} to JSON: {obj!r}")
 
 
 @contextlib.contextmanager
@@ -86,7 +59,7 @@ def atomic_path(path: Path | str) -> Iterator[Path]:
 def write_json_atomic(path: Path | str, obj) -> Path:
     """Write ``obj`` as indented JSON (NaN → null, NumPy types converted) atomically."""
     path = Path(path)
-    text = json.dumps(to_json_safe(obj), indent=2, allow_nan=False) + "\n"
+    text = json.dumps(to_jsonable(obj), indent=2, allow_nan=False) + "\n"
     with atomic_path(path) as tmp:
         tmp.write_text(text)
     return path

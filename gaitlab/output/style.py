@@ -5,7 +5,7 @@ Matplotlib side (:mod:`gaitlab.output.figures`, :mod:`~gaitlab.output.walk_figur
 (a Figure with fixed margins), :func:`rows` (decimation to ``MAX_POINTS``), :func:`save`
 (atomic PNG at ``DPI``) and the colours of the sides and phases.
 
-Viewer side (:mod:`gaitlab.output.record`; :mod:`gaitlab.output.viewcheck` looks for
+Viewer side (:mod:`gaitlab.output.record`; :mod:`gaitlab.tools.viewcheck` looks for
 these colours in screenshots): the same colours as 0–255 RGB triples. ``SIDE_COLOR`` is
 matplotlib's ``tab:blue`` / ``tab:red``, which are :data:`SIDE_RGB`.
 """

@@ -30,11 +30,11 @@ from matplotlib.patches import Patch, Polygon
 from scipy.spatial.transform import Rotation
 
 from gaitlab.analysis.signals import GaitSignals
-from gaitlab.model.body import SIDES
-from gaitlab.analysis.runs import runs
 from gaitlab.analysis.support import convex_hull_xy
+from gaitlab.model.body import SIDES
 from gaitlab.output.figures import stance_footprints
 from gaitlab.output.style import SIDE_COLOR, SIDE_WORD, STYLE, figure, rows, save
+from gaitlab.runlength import runs
 from gaitlab.simlog import SimLog
 
 #: Longest stretch of walk (m, along x) drawn in one row of the top views.

@@ -47,6 +47,7 @@ import numpy as np
 
 from gaitlab.errors import GaitlabError, InputError
 from gaitlab.output.rundir import atomic_path
+from gaitlab.output.style import PHASE_RGB, SIDE_RGB
 
 LOOPBACK = "127.0.0.1"
 SCREENSHOT_FILE = "viewer.png"

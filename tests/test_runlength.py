@@ -1,10 +1,10 @@
-"""Run-length encoding (gaitlab.analysis.runs): the one implementation every module uses."""
+"""Run-length encoding (gaitlab.runlength): the one implementation every module uses."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from gaitlab.analysis.runs import run_ids, run_lengths, run_starts, runs, true_runs
+from gaitlab.runlength import run_ids, run_lengths, run_starts, runs, true_runs
 
 
 def test_run_lengths_round_trip_on_random_codes():
