@@ -61,7 +61,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", type=Path, default=None, metavar="DIR", help="run directory (new or empty)")
     _subject_options(p)
 
-    p = sub.add_parser("experiment", help="run experiment 1 (LIPM walk), 2 (human replay on the rig) or 3 "
+    p = sub.add_parser("experiment", help="run experiment 1 (a planned walk on the free biped), 2 (human replay on the rig) or 3 "
                        "(2 with exoskeleton locks, compared with 2)")
     p.add_argument("number", type=int, choices=(1, 2, 3), help="experiment number")
     p.add_argument("--out", type=Path, default=None, metavar="DIR", help="run directory (new or empty)")
