@@ -31,8 +31,8 @@ def test_twenty_steps_at_a_persons_pace(walk) -> None:
     # free trunk: the multibody ZMP and the contact ZMP are the same point
     assert m["zmp"]["model_vs_contact_rms_m"] < 0.01  # m
     assert m["walk"]["com_tracking_rms_m"] < 0.03  # m: the robot's CoG follows the plan
-    # measured ZMP against the plan's (where the feed-forward puts the plan's force): measured 17.5 mm
-    # over the run, 21.1 while walking (21.4 single, 19.7 double support); issue 11 asks for 15 mm
+    # measured ZMP against the plan's (where the feed-forward puts the plan's force): measured 9.9 mm
+    # over the run, 11.3 while walking (8.8 single, 20.1 double support); issue 11 asked for 15 mm
     assert m["walk"]["zmp_vs_plan_rms_m"] < 0.02  # m
     assert m["walk"]["zmp_vs_plan_walking_rms_m"] < 0.025  # m
     assert m["walk"]["zmp_vs_plan_single_support_rms_m"] < 0.025  # m
@@ -41,8 +41,6 @@ def test_twenty_steps_at_a_persons_pace(walk) -> None:
     assert {"walk_cog.png", "walk_zmp_top.png"} <= set(m["outputs"]["figures"])
 
 
-@pytest.mark.xfail(strict=True, reason="measured 17.5 mm RMS: the stance foot rolls flat ~2 deg late and "
-                   "heels off early, so the CoP trails the plan's heel-to-toe roll by up to 30 mm in single support")
 def test_zmp_follows_the_plan_within_15_mm(walk) -> None:
     assert walk.metrics["walk"]["zmp_vs_plan_rms_m"] <= 0.015  # m (issue 11)
 

@@ -21,7 +21,9 @@ loaded foot against a rigid one (all in the foot's heading frame, x forward, z u
 
 :func:`stance_foot_offset` gives the ankle's displacement from where it is when the
 foot is flat and unloaded (the foothold), the toe angle, and where the ground's force
-acts — on the foot link and on the toe link — for given pitch and load.
+acts — on the foot link and on the toe link — for given pitch and load. :func:`sole_tilt`
+gives the pitch a nominally flat loaded foot needs to carry its load at a given point (a
+flat foot on springy spheres carries it at their centroid only).
 
 Units: m, rad, N, N/m, N·m/rad.
 """
@@ -34,7 +36,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from gaitlab.model.body import BodySpec
-from gaitlab.model.geometry import sole_landmarks
+from gaitlab.model.geometry import sole_landmarks, sphere_sites
 
 #: Pitch (rad) over which the load passes from the heel sphere, or the toe spheres, to the whole sole.
 BLEND_PITCH_RAD = np.radians(2.5)
@@ -183,4 +185,104 @@ def stance_foot_offset(spec: BodySpec, pitch_rad, normal_force_n, *, contact_sti
         foot_point_m=np.column_stack([x_foot, zero, zero]), toe_point_m=np.column_stack([x_toe, zero, zero]))
 
 
-__all__ = ["BLEND_PITCH_RAD", "StanceFoot", "loaded_spheres", "sole_geometry", "stance_foot_offset"]
+def _tilted_sole(spec: BodySpec, pitch_rad: np.ndarray, normal_force_n: np.ndarray, contact_stiffness_n_m: float,
+                 toe_stiffness_nm_rad: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A rigid foot pitched ``pitch_rad`` (no rocker geometry) pressed on its spheres with ``normal_force_n``.
+
+    Each sphere is a one-sided spring ``contact_stiffness_n_m`` (N/m); the toe link hangs on its
+    spring ``toe_stiffness_nm_rad`` (N·m/rad) and bends up by ``φ`` until it holds its spheres'
+    moment about the toe joint. Solved by bisection on the ankle height, then on the toe angle.
+    Returns (centre of pressure x forward of the ankle, m; ankle height above the ground, m;
+    toe angle φ, rad), each shaped like the broadcast inputs.
+    """
+    g = sole_landmarks(spec)
+    r, zc = spec.sphere_radius_m, g.center_z_m
+    sites = sphere_sites(spec, "l")  # x forward of the ankle (foot) or of the toe joint (toe link)
+    foot_x = np.array([site.offset_m[0] for site in sites if not site.on_toe])
+    toe_x = np.array([site.offset_m[0] for site in sites if site.on_toe])
+    p, f = np.broadcast_arrays(np.asarray(pitch_rad, float), np.asarray(normal_force_n, float))
+    s_, c_ = np.sin(p)[..., None], np.cos(p)[..., None]
+    joint_x = g.toe_joint_x_m
+
+    def toe_forces(h, phi):
+        alpha = p[..., None] - phi[..., None]  # the toe link's pitch (tip down)
+        joint_z = h[..., None] - joint_x * s_ + zc * c_
+        depth = r - (joint_z - toe_x * np.sin(alpha))
+        return contact_stiffness_n_m * np.clip(depth, 0.0, None), alpha
+
+    def solve_toe(h):
+        lo, hi = np.full(p.shape, -0.6), np.full(p.shape, 0.6)
+        for _ in range(40):
+            phi = 0.5 * (lo + hi)
+            ft, alpha = toe_forces(h, phi)
+            excess = (ft * toe_x * np.cos(alpha)).sum(-1) - toe_stiffness_nm_rad * phi  # > 0: bends further up
+            lo, hi = np.where(excess > 0, phi, lo), np.where(excess > 0, hi, phi)
+        return 0.5 * (lo + hi)
+
+    def forces(h):
+        depth = r - (h[..., None] - foot_x * s_ + zc * c_)
+        ff = contact_stiffness_n_m * np.clip(depth, 0.0, None)
+        phi = solve_toe(h) if len(toe_x) and toe_stiffness_nm_rad > 0 else np.zeros(p.shape)
+        ft, alpha = toe_forces(h, phi) if len(toe_x) else (np.zeros(p.shape + (0,)), p[..., None])
+        return ff, ft, alpha, phi
+
+    lo, hi = np.full(p.shape, -0.05), np.full(p.shape, 0.2)
+    for _ in range(40):
+        h = 0.5 * (lo + hi)
+        ff, ft, _, _ = forces(h)
+        heavy = ff.sum(-1) + ft.sum(-1) > f  # too deep: raise the ankle
+        lo, hi = np.where(heavy, h, lo), np.where(heavy, hi, h)
+    h = 0.5 * (lo + hi)
+    ff, ft, alpha, phi = forces(h)
+    x_foot = foot_x * c_ + zc * s_
+    x_toe = joint_x * c_[..., 0] + zc * s_[..., 0]
+    x_toe = x_toe[..., None] + toe_x * np.cos(alpha)
+    total = np.maximum(ff.sum(-1) + ft.sum(-1), 1e-9)
+    return ((ff * x_foot).sum(-1) + (ft * x_toe).sum(-1)) / total, h, phi
+
+
+def sole_tilt(spec: BodySpec, cop_from_ankle_m, normal_force_n, *, contact_stiffness_n_m: float,
+              toe_stiffness_nm_rad: float, max_tilt_rad: float = np.radians(6.0)) -> np.ndarray:
+    """(N,) the pitch (rad, > 0 heel up) a loaded, nominally flat foot takes to carry its load at a point.
+
+    A flat foot on its springy spheres carries its load at their centroid; to carry it at
+    ``cop_from_ankle_m`` (m forward of the ankle centre) with ``normal_force_n`` (N) it must
+    tilt: toes up to put it on the heel (all of it on the heel sphere: ``F / k`` deep there,
+    the forefoot just off the ground, ≈ 4° at body weight), heel up to put it on the
+    metatarsals and the toe. Between, the pitch is the one whose sphere loads
+    (:func:`_tilted_sole`) have their centre at the point; a point beyond what a pitch within
+    ``±max_tilt_rad`` can reach gives the pitch nearest to flat that reaches the end (the
+    heel-only or forefoot-only pitch), since there the foot is a rocker whose pitch the ankle
+    sets. Measured on experiment 1 without it: the plan's flat foot with its centre of
+    pressure on the heel stood 2.5° toes up, and the ankle servo's position error shifted the
+    centre of pressure by 20–30 mm.
+    """
+    cop = np.atleast_1d(np.asarray(cop_from_ankle_m, float))
+    force = np.broadcast_to(np.asarray(normal_force_n, float), cop.shape)
+    grid_p = np.linspace(-max_tilt_rad, max_tilt_rad, 121)
+    grid_f = np.geomspace(20.0, 3000.0, 40)
+    table, _, _ = _tilted_sole(spec, grid_p[None, :], grid_f[:, None], contact_stiffness_n_m, toe_stiffness_nm_rad)
+    out = np.zeros(cop.shape)
+    level = np.interp(np.clip(force, grid_f[0], grid_f[-1]), grid_f, np.arange(len(grid_f)))
+    below = np.clip(np.floor(level).astype(int), 0, len(grid_f) - 2)
+    weight = level - below
+    for rows in (below, below + 1):
+        pitch = np.zeros(cop.shape)
+        for i in np.unique(rows):
+            x = table[i]
+            # the pitches whose centre of pressure moves forward with them: heel-only to forefoot-only
+            # (a slope of a twentieth of the steepest or more: past the ends only a sphere's own
+            # rolling, or the toe bending, moves it on)
+            slope = np.diff(x)
+            moving = slope > 0.05 * slope.max()
+            first = int(np.argmax(moving))
+            last = len(moving) - int(np.argmax(moving[::-1]))
+            xs, ps = np.maximum.accumulate(x[first:last + 1]), grid_p[first:last + 1]
+            sel = rows == i
+            pitch[sel] = np.interp(cop[sel], xs, ps)
+        out += (1.0 - weight if rows is below else weight) * pitch
+    # below the table's least load the tilt falls with the load, to none unloaded (a lifting foot is flat)
+    return out * np.clip(force / grid_f[0], 0.0, 1.0)
+
+
+__all__ = ["BLEND_PITCH_RAD", "StanceFoot", "loaded_spheres", "sole_geometry", "sole_tilt", "stance_foot_offset"]

@@ -133,14 +133,19 @@ def plan_preview_walk(step_length_m: float, step_width_m: float, step_period_s: 
                       double_support_s: float = 0.05, horizon_s: float = 1.6, stand_s: float = 0.2,
                       lower_s: float = 1.0, start_hold_s: float = 0.5, end_hold_s: float = 0.5,
                       zmp_heel_m: float | None = None, zmp_toe_m: float | None = None,
-                      zmp_roll_fraction: float = 0.7, gravity_m_s2: float = GRAVITY_M_S2) -> CoMPlan:
+                      zmp_roll_fraction: float = 0.7, zmp_single_heel_m: float | None = None,
+                      stop_ramp_s: float | None = None, gravity_m_s2: float = GRAVITY_M_S2) -> CoMPlan:
     """Preview-control walking pattern with double support, on the same kind of step plan as the LIPM.
 
     Parameters are those of :func:`gaitlab.motion.lipm.plan_lipm_walk`, plus
     ``double_support_s`` (s, part of every step period), ``horizon_s`` (preview, s) and the
     holds (s). The first support foot is the right one; feet start side by side at x = 0.
     ``zmp_heel_m``, ``zmp_toe_m`` (m, forward of the foothold) and ``zmp_roll_fraction`` give
-    the heel-to-toe reference of the module docstring.
+    the heel-to-toe reference of the module docstring; ``zmp_single_heel_m`` (m, forward of the
+    foothold; default ``zmp_heel_m``) is where that reference starts its roll in single support,
+    and where each double support's ramp ends. ``stop_ramp_s`` (s; default ``step_period_s``): the
+    closing ``stop`` shift ramps the reference to between the feet over this long (shaped like a
+    double support's load share when rolling), then holds it there for the rest of the step period.
     """
     check_common(step_length_m, step_width_m, step_period_s, steps, com_height_m, dt_s)
     if not 0 < double_support_s < step_period_s:
@@ -162,6 +167,7 @@ def plan_preview_walk(step_length_m: float, step_width_m: float, step_period_s: 
 
     heel = np.array([zmp_heel_m if rolling else 0.0, 0.0])
     toe = np.array([zmp_toe_m if rolling else 0.0, 0.0])
+    single_heel = heel if zmp_single_heel_m is None or not rolling else np.array([zmp_single_heel_m, 0.0])
     middle = (heel + toe) / 2  # standing: over the middle of the feet
     timeline = Timeline(dt_s)
     lower_segment(timeline, middle, standing_com_height_m, z_c, lower_s, stand_s)
@@ -178,8 +184,8 @@ def plan_preview_walk(step_length_m: float, step_width_m: float, step_period_s: 
         support.append(np.full(m, DOUBLE))
         phase.append(np.full(m, "hold", dtype=object))
 
-    def ramp(a_xy, b_xy, m, label="double", shaped=False):
-        u = (np.arange(m) / m)[:, None]
+    def ramp(a_xy, b_xy, m, label="double", shaped=False, ramp_m=None):
+        u = np.clip(np.arange(m) / (m if ramp_m is None else ramp_m), 0.0, 1.0)[:, None]
         if shaped:
             u = double_support_share(u)
         refs.append((1 - u) * a_xy + u * b_xy)
@@ -193,7 +199,7 @@ def plan_preview_walk(step_length_m: float, step_width_m: float, step_period_s: 
         t0 = t_start + sum(len(r) for r in refs) * dt_s
         if rolling:  # heel → toe under the support foot, then held on the toe
             u = _smoothstep5(np.arange(n_single) / (zmp_roll_fraction * n_single))[:, None]
-            refs.append(footholds[k, :2] + heel + u * (toe - heel))
+            refs.append(footholds[k, :2] + single_heel + u * (toe - single_heel))
         else:
             refs.append(np.broadcast_to(footholds[k, :2], (n_single, 2)))
         support.append(np.full(n_single, sides[k]))
@@ -204,7 +210,8 @@ def plan_preview_walk(step_length_m: float, step_width_m: float, step_period_s: 
         if k < n:
             ramp(footholds[k, :2] + toe, footholds[k + 1, :2] + heel, n_double, shaped=rolling)
     final = np.array([footholds[-1, 0], 0.0]) + (heel + toe) / 2
-    ramp(footholds[-1, :2] + toe, final, n_shift, "stop")
+    n_stop = n_shift if stop_ramp_s is None else min(samples(stop_ramp_s, dt_s, "stop_ramp_s"), n_shift)
+    ramp(footholds[-1, :2] + toe, final, n_shift, "stop", shaped=rolling and stop_ramp_s is not None, ramp_m=n_stop)
     hold(final, n_horizon + samples(end_hold_s, dt_s, "end_hold_s") + 1)
 
     ref = np.concatenate(refs)
@@ -219,6 +226,6 @@ def plan_preview_walk(step_length_m: float, step_width_m: float, step_period_s: 
                   com_height_m=z_c, standing_com_height_m=standing_com_height_m, dt_s=dt_s,
                   double_support_s=double_support_s, horizon_s=horizon_s, stand_s=stand_s, lower_s=lower_s,
                   start_hold_s=start_hold_s, end_hold_s=end_hold_s, zmp_heel_m=zmp_heel_m, zmp_toe_m=zmp_toe_m,
-                  zmp_roll_fraction=zmp_roll_fraction, gravity_m_s2=g)
+                  zmp_roll_fraction=zmp_roll_fraction, zmp_single_heel_m=zmp_single_heel_m, stop_ramp_s=stop_ramp_s, gravity_m_s2=g)
     return CoMPlan(time, pos, vel, acc, zmp, zmp_ref, sup_all, ph_all, initial_feet,
                    np.vstack([footholds, closing]), np.append(sides, 1 - sides[-1]), tuple(swings), z_c, params)

@@ -8,11 +8,13 @@ For a :class:`gaitlab.motion.lipm.CoMPlan` (CoM, ZMP reference, footholds, swing
   until ``heel_off_s`` before the other foot's touch-down, ``toe_off_rad`` at toe-off (the
   toe rocker; only after a walking double support, the push-off), and in swing from the
   toe-off pitch to the next heel strike. With both angles 0 the feet stay flat (the LIPM).
+  With ``tilt_fraction`` > 0, between the rockers each stance foot is pitched toes up by that
+  fraction of the tilt that carries its load at its centre of pressure (:func:`_tilted_pitch`).
 - **load share**: 1 on the single support foot; in double support the ZMP reference
   split between the feet by where it lies on the segment joining their centres of
   pressure ("split by the ZMP"): in a walking double support (``phase == "double"``) the
-  trailing foot's toe point and the leading foot's heel point (``cop_toe_m`` and
-  ``cop_heel_m`` ahead of the foothold), else (standing, shifting, stopping, flat feet)
+  trailing foot's toe point (where its toe rocker carries its share, TOE_POINT_ITERATIONS)
+  and the leading foot's heel point (``cop_heel_m`` ahead of the foothold), else (standing, shifting, stopping, flat feet)
   each foot's point level with the reference.
 - **ankle path in stance**: where the loaded, rolling foot puts it
   (:func:`gaitlab.motion.foot_contact.stance_foot_offset`: the rockers, the spheres' sink
@@ -39,7 +41,7 @@ from scipy.ndimage import gaussian_filter1d
 from gaitlab.constants import STANDARD_GRAVITY_M_S2
 from gaitlab.errors import InputError
 from gaitlab.model.body import BodySpec
-from gaitlab.motion.foot_contact import stance_foot_offset
+from gaitlab.motion.foot_contact import sole_tilt, stance_foot_offset
 from gaitlab.motion.lipm import DOUBLE, CoMPlan
 from gaitlab.runlength import true_runs
 
@@ -56,6 +58,11 @@ DEFAULT_HEEL_OFF_S = 0.1
 #: dorsiflexion within its 50° limit).
 SWING_FLAT_FRACTION = 0.3
 SWING_PITCH_RAD = np.radians(5.0)
+#: The pushing-off foot's centre of pressure in a walking double support is where its toe rocker carries
+#: its share (:func:`gaitlab.motion.foot_contact.stance_foot_offset`), found by this many fixed-point
+#: iterations with the load share it sets (measured, experiment 1: the fixed toe point ``cop_toe_m``
+#: was 15–50 mm behind the simulated foot's centre of pressure as the toe spheres took the load).
+TOE_POINT_ITERATIONS = 2
 #: Standard deviation of the Gaussian that smooths the loaded stance foot's ankle offset in time, s.
 SMOOTH_S = 0.015
 
@@ -139,11 +146,58 @@ def smooth_within_runs(x: np.ndarray, mask: np.ndarray, sigma_samples: float) ->
     return out
 
 
+def _tilted_pitch(spec: BodySpec, pitch: np.ndarray, stance: np.ndarray, foothold: np.ndarray, cop_x: np.ndarray,
+                  normal: np.ndarray, contact_stiffness_n_m: float, toe_stiffness_nm_rad: float, dt: float,
+                  fraction: float) -> np.ndarray:
+    """(N, 2) the rockers' ``pitch`` (rad) with each stance foot tilted toes up towards carrying its load at ``cop_x``.
+
+    ``cop_x`` (N, 2) world x of each foot's centre of pressure, m; ``normal`` (N, 2) its load, N.
+    A flat foot on its springy spheres carries its load at their centroid; behind it (from the
+    heel strike to mid-stance) it does so only pitched toes up
+    (:func:`gaitlab.motion.foot_contact.sole_tilt`, ≈ 4° with all of it on the heel sphere).
+    Planned flat, the ankle servo's position error makes that tilt and its torque moves the
+    centre of pressure: measured on experiment 1, the foot stood 2.5° toes up with its centre
+    of pressure 20 mm ahead of the plan's, decelerating the CoM. In stance the pitch is the more
+    toes-up of the rockers' and ``fraction`` of that tilt (a fraction: the whole of it puts
+    the foot on its one heel sphere, which holds no roll moment; measured, 1.0 lost the ankle
+    roll's tracking within 8 steps). No heel-up tilt: at the forefoot's end the foot is a
+    rocker held by the ankle servo alone (measured: it rolled on to 4–6° and lost tracking).
+    The tilt's part is smoothed over SMOOTH_S within each stance (zero at its ends: the swing
+    joins the rockers as planned); swing unchanged.
+    """
+    out = pitch.copy()
+    width = np.radians(0.5)
+    for side in (0, 1):
+        st = stance[:, side]
+        if not st.any():
+            continue
+        rocker = pitch[:, side]
+        foot = stance_foot_offset(spec, rocker, normal[:, side], contact_stiffness_n_m=contact_stiffness_n_m,
+                                  toe_stiffness_nm_rad=toe_stiffness_nm_rad)
+        ankle_x = foothold[:, side, 0] + foot.ankle_offset_m[:, 0]
+        tilt = sole_tilt(spec, cop_x[:, side] - ankle_x, normal[:, side], contact_stiffness_n_m=contact_stiffness_n_m,
+                         toe_stiffness_nm_rad=toe_stiffness_nm_rad)
+        tilt = fraction * np.minimum(tilt, 0.0)
+        toes_up = -_smooth_max(-rocker, -tilt, width)  # the more toes-up of the two on the heel rocker
+        heel_up = _smooth_max(rocker, tilt, width)  # the rocker's on the toe rocker (rounded where it starts)
+        combined = np.where(rocker < 0, toes_up, np.where(rocker > 0, heel_up, tilt))
+        # the tilt's part smoothed, not the rockers' (zero at touch-down and lift-off: the swing joins as planned)
+        change = np.where(st, combined - rocker, 0.0)
+        out[:, side] = rocker + smooth_within_runs(change[:, None], st, SMOOTH_S / dt)[:, 0]
+    return out
+
+
+def _smooth_max(a: np.ndarray, b: np.ndarray, width: float) -> np.ndarray:
+    """A C1 maximum of a and b, rounded over ``width`` (polynomial smooth-max)."""
+    h = np.clip(0.5 + 0.5 * (a - b) / width, 0.0, 1.0)
+    return a * h + b * (1 - h) + width * h * (1 - h)
+
+
 def plan_feet(spec: BodySpec, plan: CoMPlan, body_mass_kg: float, *, heel_strike_rad: float = 0.0,
               toe_off_rad: float = 0.0, roll_s: float = DEFAULT_ROLL_S, heel_off_s: float = DEFAULT_HEEL_OFF_S,
               apex_m: float = 0.05, cop_heel_m: float = -0.04, cop_toe_m: float = 0.11,
               contact_stiffness_n_m: float = 2.0e5, toe_stiffness_nm_rad: float = 0.6 * 180 / np.pi,
-              gravity_m_s2: float = STANDARD_GRAVITY_M_S2) -> FeetPlan:
+              gravity_m_s2: float = STANDARD_GRAVITY_M_S2, tilt_fraction: float = 0.0) -> FeetPlan:
     """Both feet along ``plan`` (module docstring).
 
     Parameters
@@ -156,10 +210,14 @@ def plan_feet(spec: BodySpec, plan: CoMPlan, body_mass_kg: float, *, heel_strike
     apex_m : flat sole clearance at mid-swing (the ankle ``apex_m`` above its standing height), m.
     cop_heel_m, cop_toe_m : the heel and toe reference points ahead of the foothold, m.
     contact_stiffness_n_m, toe_stiffness_nm_rad : the simulator's sphere and toe springs.
+    tilt_fraction : between its rockers each stance foot is pitched toes up by this fraction (0–1) of the
+        tilt that carries its load at its centre of pressure (:func:`_tilted_pitch`); 0: flat.
     """
     for name, value in (("heel_strike_rad", heel_strike_rad), ("toe_off_rad", toe_off_rad)):
         if not (np.isfinite(value) and 0.0 <= value < np.radians(45.0)):
             raise InputError(f"rolling feet: {name} must be within [0, 45) deg, got {value!r}")
+    if not (np.isfinite(tilt_fraction) and 0.0 <= tilt_fraction <= 1.0):
+        raise InputError(f"rolling feet: tilt_fraction must be within [0, 1], got {tilt_fraction!r}")
     for name, value in (("roll_s", roll_s), ("heel_off_s", heel_off_s), ("apex_m", apex_m)):
         if not (np.isfinite(value) and value > 0):
             raise InputError(f"rolling feet: {name} must be > 0, got {value!r}")
@@ -218,16 +276,36 @@ def plan_feet(spec: BodySpec, plan: CoMPlan, body_mass_kg: float, *, heel_strike
     for side in (0, 1):
         cop[single & (plan.support == side), side, :2] = ref[single & (plan.support == side)]
     double = plan.support == DOUBLE
-    a_xy, b_xy = cop[double, 0, :2], cop[double, 1, :2]
-    seg = b_xy - a_xy
-    u = np.clip(np.einsum("ij,ij->i", ref[double] - a_xy, seg) / np.maximum(np.einsum("ij,ij->i", seg, seg), 1e-12),
-                0.0, 1.0)
-    share[double, 0], share[double, 1] = 1.0 - u, u
-    share[~stance] = 0.0
-    share /= np.maximum(share.sum(axis=1, keepdims=True), 1e-12)
-
     total_z = body_mass_kg * np.clip(plan.com_acceleration_in_world_m_s2[:, 2] + gravity_m_s2, 0.0, None)
-    normal = share * total_z[:, None]
+    for iteration in range(TOE_POINT_ITERATIONS + 1):
+        a_xy, b_xy = cop[double, 0, :2], cop[double, 1, :2]
+        seg = b_xy - a_xy
+        u = np.clip(np.einsum("ij,ij->i", ref[double] - a_xy, seg) / np.maximum(np.einsum("ij,ij->i", seg, seg), 1e-12),
+                    0.0, 1.0)
+        share = np.zeros((n, 2))
+        share[single, plan.support[single]] = 1.0
+        share[double, 0], share[double, 1] = 1.0 - u, u
+        share[~stance] = 0.0
+        share /= np.maximum(share.sum(axis=1, keepdims=True), 1e-12)
+        normal = share * total_z[:, None]
+        # the pushing-off foot carries its share where its toe rocker puts it under that load: on the
+        # metatarsals and the toe spheres, by what the toe's spring holds (foot_contact.stance_foot_offset)
+        for side in (0, 1):
+            rows = walking_double & stance[:, side] & heel_up[:, side]
+            if iteration < TOE_POINT_ITERATIONS and rows.any():
+                foot = stance_foot_offset(spec, pitch[rows, side], normal[rows, side],
+                                          contact_stiffness_n_m=contact_stiffness_n_m,
+                                          toe_stiffness_nm_rad=toe_stiffness_nm_rad)
+                point = (foot.foot_force_fraction * foot.foot_point_m[:, 0]
+                         + (1.0 - foot.foot_force_fraction) * foot.toe_point_m[:, 0])
+                cop[rows, side, 0] = foothold[rows, side, 0] + point
+
+    # the loaded foot's tilt: between its rockers a "flat" foot carries its load at the plan's centre of
+    # pressure only pitched so that its spheres' loads centre there (foot_contact.sole_tilt); the rockers'
+    # pitch takes over where it goes further (toes up at the heel strike, heel up at the push-off)
+    if tilt_fraction > 0:
+        pitch = _tilted_pitch(spec, pitch, stance, foothold, cop[:, :, 0] + (plan.zmp_in_world_m - ref)[:, None, 0],
+                              normal, contact_stiffness_n_m, toe_stiffness_nm_rad, dt, tilt_fraction)
 
     # ankle paths: stance from the loaded rocker, swing C2 between its ends
     ankle = np.zeros((n, 2, 3))

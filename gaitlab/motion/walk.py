@@ -69,6 +69,12 @@ ROLLING_DOUBLE_SUPPORT_S = 0.08
 #: the ankle), m: the heel sphere (x = −0.04) and between the metatarsal heads and the toe joint.
 ROLLING_ZMP_HEEL_M = -0.04
 ROLLING_ZMP_TOE_M = 0.11
+#: ... its single-support roll's start, m: where the loaded foot stands on heel and midfoot spheres (on the
+#: heel point it stood 2.5° toes up, its centre of pressure 20 mm ahead of the plan's: measured) ...
+ROLLING_ZMP_SINGLE_HEEL_M = -0.025
+ROLLING_TILT_FRACTION = 0.7  #: ... its stance feet's toe-up tilt (plan_feet's ``tilt_fraction``) ...
+#: ... and its stop's ramp, s (over a step the closing foot sat on the switch threshold: 2 spurious contacts).
+ROLLING_STOP_RAMP_S = ROLLING_DOUBLE_SUPPORT_S
 
 
 @dataclass(frozen=True)
@@ -269,7 +275,8 @@ def plan_walk(spec: BodySpec, *, pattern: str = "lipm", steps: int = 10,
     rolling_preview = feet == "rolling" and pattern == "preview"
     if rolling_preview:
         planner_options = {"double_support_s": ROLLING_DOUBLE_SUPPORT_S, "zmp_heel_m": ROLLING_ZMP_HEEL_M,
-                           "zmp_toe_m": ROLLING_ZMP_TOE_M, **planner_options}
+                           "zmp_toe_m": ROLLING_ZMP_TOE_M, "zmp_single_heel_m": ROLLING_ZMP_SINGLE_HEEL_M,
+                           "stop_ramp_s": ROLLING_STOP_RAMP_S, **planner_options}
     if support_point_forward_m is None:
         support_point_forward_m = 0.0 if rolling_preview else DEFAULT_SUPPORT_POINT_FORWARD_M
     plan = planner(step_length_m, width, step_period_s, steps, com_height_m, standing_com, dt_s=dt_s,
@@ -286,7 +293,8 @@ def plan_walk(spec: BodySpec, *, pattern: str = "lipm", steps: int = 10,
                               apex_m=swing_apex_m, cop_heel_m=planner_options.get("zmp_heel_m", -0.04),
                               cop_toe_m=planner_options.get("zmp_toe_m", 0.11),
                               contact_stiffness_n_m=contact_stiffness_n_m, toe_stiffness_nm_rad=toe_stiffness_nm_rad,
-                              gravity_m_s2=plan.parameters.get("gravity_m_s2", STANDARD_GRAVITY_M_S2))
+                              gravity_m_s2=plan.parameters.get("gravity_m_s2", STANDARD_GRAVITY_M_S2),
+                              tilt_fraction=ROLLING_TILT_FRACTION if rolling_preview else 0.0)
         ankles, rotations = feet_plan.ankle_in_world_m, feet_plan.rotation_in_world
         sole = sole_from_ankle(spec, ankles, rotations)
         sole_velocity = np.gradient(sole, plan.time_s, axis=0)
