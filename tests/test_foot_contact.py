@@ -205,3 +205,35 @@ def test_offsets_are_continuous_in_load(pitch):
     assert coarse[0] < MAX_STEP_LOAD_M and coarse[1] < MAX_STEP_TOE_RAD
     assert fine[0] < coarse[0] / 5 + 1e-15
     assert fine[1] < coarse[1] / 5 + 1e-15
+
+
+# ------------------------------------------------------------------ sole_tilt
+WEIGHT_N = 950.0  # Wilson's body weight, N
+
+
+def _tilt(cop_m, force_n=WEIGHT_N):
+    from gaitlab.motion.foot_contact import sole_tilt
+    return sole_tilt(SPEC, cop_m, force_n, contact_stiffness_n_m=K, toe_stiffness_nm_rad=K_TOE)
+
+
+def test_a_foot_tilts_to_carry_its_load_where_it_is_asked():
+    """The returned pitch puts the spheres' centre of pressure at the point (1 mm), toes up behind."""
+    from gaitlab.motion.foot_contact import _tilted_sole
+    from gaitlab.model.geometry import sole_landmarks
+    heel = sole_landmarks(SPEC).heel_x_m
+    cops = np.linspace(heel + 0.01, 0.05, 9)
+    pitch = _tilt(cops)
+    reached, _, _ = _tilted_sole(SPEC, pitch, np.full_like(pitch, WEIGHT_N), K, K_TOE)
+    assert np.max(np.abs(reached - cops)) < 1e-3
+    assert np.all(np.diff(pitch) > 0)  # further forward, less toes-up / more heel-up
+    assert pitch[0] < 0  # near the heel: toes up
+
+
+def test_the_heel_only_tilt_is_a_few_degrees_and_none_unloaded():
+    """All of the load on the heel sphere (F/k ≈ 5 mm deep) lifts the forefoot by a few degrees
+    (docstring: ≈ 4° at body weight); an unloaded foot stays flat."""
+    from gaitlab.model.geometry import sole_landmarks
+    heel = sole_landmarks(SPEC).heel_x_m
+    heel_only = float(np.degrees(_tilt(heel - 0.02)[0]))
+    assert -6.0 <= heel_only <= -2.0
+    assert _tilt(heel, 0.0)[0] == 0.0
