@@ -102,7 +102,7 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--step-period", type=_positive_float, default=None, metavar="S", help="step period in s (default 0.5)")
     g.add_argument("--pattern", choices=("lipm", "preview"), default="preview",
                    help="preview (default): ZMP preview control with double support and heel-to-toe feet; "
-                        "lipm: the thesis's 3D-LIPM (flat feet, instant support switches)")
+                        "lipm: the thesis's 3D-LIPM (flat feet, an 80 ms linear ZMP transfer at each support switch)")
 
     p = sub.add_parser("bench", help="benchmark the simulation loop against bare PyBullet")
     p.add_argument("--out", type=Path, default=None, metavar="FILE", help="JSON file (default runs/bench/<id>.json)")

@@ -108,14 +108,20 @@ def test_stabilizer_recovers_from_a_push(tmp_path) -> None:
 
 
 def test_the_thesis_lipm_pattern_walks_twenty_steps(tmp_path) -> None:
-    """The 3D-LIPM pattern (flat feet, instant support switches) at the same pace completes its 20
-    steps with no joint at its limit. It does not meet the rolling walk's force bounds: each
-    instant switch lands a flat foot with the whole load (measured 1.95 body weights peak, ankle
-    roll touch-down peak 2.1 × its stance peak, 18 sub-50 ms contacts, ZMP vs plan 21 mm RMS)."""
+    """The 3D-LIPM pattern (flat feet) at the same pace meets issue 11's bounds with its 80 ms linear ZMP
+    transfer at each switch (gaitlab.motion.walk.LIPM_DOUBLE_SUPPORT_S). Measured: 0.60 m/s, ZMP vs plan
+    6.2 mm RMS (4.8 single, 14.6 double support), peak 1.32 body weights, touch-down torque peaks 0.58 × the
+    stance peaks, no joint at its limit, 2 spurious contacts (the first step's swing foot hovering on the 2 %
+    threshold). With instant switches each flat foot took the whole load at once: 1.95 body weights, ankle
+    roll touch-down peak 2.1 × its stance peak, 18 sub-50 ms contacts, ZMP 21 mm."""
     run = experiments.experiment_1(pattern="lipm", out=tmp_path / "lipm")
     m = run.metrics
     assert run.status == "ok", m.get("stopped")
+    assert run.extra["plan"].parameters["double_support_s"] == 0.08  # s (config.json's plan block)
     assert m["walk"]["steps_completed"] == 20
     assert m["walk"]["forward_speed_m_s"] >= 0.5  # m/s (measured 0.60)
-    assert m["quality"]["torque_limit_fraction"] <= 0.001  # share of samples
-    assert m["quality"]["peak_vertical_force_bw"] < 2.2  # body weights (measured 1.95)
+    assert m["walk"]["zmp_vs_plan_rms_m"] <= 0.015  # m, issue 11 (measured 0.0062)
+    assert m["walk"]["touchdown_torque_ratio"]["max"] <= 1.3  # issue 11 (measured 0.58)
+    assert m["quality"]["torque_limit_fraction"] <= 0.001  # share of samples (measured 0)
+    assert m["quality"]["peak_vertical_force_bw"] <= 1.5  # body weights, issue 11 (measured 1.32)
+    assert m["quality"]["spurious_contacts"] <= 4  # (measured 2; 18 with instant switches)

@@ -144,3 +144,62 @@ def test_pattern_takes_gravity() -> None:
     single = plan_9.support >= 0
     rel = plan_9.com_in_world_m[single, :2] - plan_9.zmp_in_world_m[single]
     np.testing.assert_allclose(plan_9.com_acceleration_in_world_m_s2[single, :2], 9.0 / Z_C * rel, atol=1e-9)
+
+
+DS = 0.08  # s, the transfer of the double-support tests (a multiple of dt; single support 0.47 s)
+
+
+def _runs(plan, label):
+    """(first, end) sample ranges of the runs of ``plan.phase == label``."""
+    mask = np.asarray(plan.phase) == label
+    edges = np.flatnonzero(np.diff(mask.astype(int))) + 1
+    bounds = np.r_[0, edges, len(mask)]
+    return [(i0, i1) for i0, i1 in zip(bounds[:-1], bounds[1:]) if mask[i0]]
+
+
+def test_double_support_zero_is_the_thesis_pattern() -> None:
+    """``double_support_s = 0`` (the default) is the instant-switch pattern, recorded in the parameters."""
+    plan, plan_0 = plan_lipm_walk(**PLAN), plan_lipm_walk(**PLAN, double_support_s=0.0)
+    np.testing.assert_array_equal(plan.com_in_world_m, plan_0.com_in_world_m)
+    assert plan.parameters["double_support_s"] == 0.0 and "double" not in set(plan.phase)
+    with pytest.raises(InputError, match="double_support_s"):
+        plan_lipm_walk(**PLAN, double_support_s=PLAN["step_period_s"] / 2)
+    with pytest.raises(InputError, match="double_support_s"):
+        plan_lipm_walk(**PLAN, double_support_s=0.0805)  # not a whole number of dt
+
+
+def test_transfers_move_the_zmp_linearly_between_the_footholds_with_exact_lipm_dynamics() -> None:
+    """Each switch is a double support of ``double_support_s``: the ZMP goes linearly from the old foothold
+    to the new one, the CoM follows the LIPM about it (c̈ = g/z_c (c − p), closed form, 1e-9), the swing
+    lands at its start and the next lifts off at its end."""
+    plan = plan_lipm_walk(**PLAN, double_support_s=DS)
+    assert plan.parameters["double_support_s"] == DS
+    runs = _runs(plan, "double")
+    assert len(runs) == PLAN["steps"] - 1 and all(i1 - i0 == round(DS / 0.001) for i0, i1 in runs)
+    assert np.all(plan.support[np.asarray(plan.phase) == "double"] == DOUBLE)
+    for k, (i0, i1) in enumerate(runs):
+        u = np.arange(i1 - i0 + 1)[:, None] / (i1 - i0)
+        line = (1 - u) * plan.footholds_in_world_m[k, :2] + u * plan.footholds_in_world_m[k + 1, :2]
+        np.testing.assert_allclose(plan.zmp_in_world_m[i0:i1 + 1], line, atol=1e-9)  # m
+        assert plan.swings[k].end_s == pytest.approx(plan.time_s[i0], abs=1e-9)
+        assert plan.swings[k + 1].start_s == pytest.approx(plan.time_s[i1], abs=1e-9)
+    walking = slice(runs[0][0] - round(PLAN["step_period_s"] / 2 / 0.001), runs[-1][1])
+    rel = plan.com_in_world_m[walking, :2] - plan.zmp_in_world_m[walking]
+    np.testing.assert_allclose(plan.com_acceleration_in_world_m_s2[walking, :2], GRAVITY_M_S2 / Z_C * rel, atol=1e-9)
+    v, a = plan.com_velocity_in_world_m_s, plan.com_acceleration_in_world_m_s2
+    assert np.max(np.abs(np.diff(v, axis=0))) <= 1.01 * np.max(np.abs(a)) * 0.001  # velocity continuous
+    assert np.max(np.abs(v[[0, -1]])) < 1e-12
+
+
+def test_full_steps_with_transfers_are_periodic() -> None:
+    """A full step (single support, transfer) repeats shifted by the step length, mirrored sideways (1e-9 m)."""
+    plan = plan_lipm_walk(**dict(PLAN, steps=8), double_support_s=DS)
+    starts = [i1 for _, i1 in _runs(plan, "double")]  # single supports after a transfer
+    c, v = plan.com_in_world_m, plan.com_velocity_in_world_m_s
+    for a, b in zip(starts[:-2], starts[1:-1]):  # full steps: not the closing one
+        assert c[b, 0] - c[a, 0] == pytest.approx(PLAN["step_length_m"], abs=1e-9)
+        assert c[b, 1] == pytest.approx(-c[a, 1], abs=1e-9) and v[b, 1] == pytest.approx(-v[a, 1], abs=1e-9)
+        assert v[b, 0] == pytest.approx(v[a, 0], abs=1e-9)
+        mid = (a + b - round(DS / 0.001)) // 2  # mid single support: over the foot, lateral turning point
+        assert c[mid, 0] - plan.zmp_in_world_m[mid, 0] == pytest.approx(0.0, abs=1e-9)
+        assert v[mid, 1] == pytest.approx(0.0, abs=1e-9)

@@ -10,7 +10,9 @@ import pytest
 from gaitlab.errors import InputError
 from gaitlab.model.body import SIDES, BodySpec, preset
 from gaitlab.motion.ik import foot_pose, sole_from_ankle
-from gaitlab.motion.walk import DEFAULT_SUPPORT_POINT_FORWARD_M, ik_fk_max_error_m, plan_walk, steady_stride_window_s
+from gaitlab.motion.walk import (
+    DEFAULT_SUPPORT_POINT_FORWARD_M, LIPM_DOUBLE_SUPPORT_S, ik_fk_max_error_m, plan_walk, steady_stride_window_s,
+)
 
 SPEC = BodySpec(name="wilson")
 APEX = 0.05
@@ -132,3 +134,24 @@ def test_steady_window_runs_from_the_launch_touch_down_to_the_last_full_step(pla
     assert plan.swings[0].side == plan.swings[2].side and start < plan.swings[0].end_s < plan.swings[2].end_s < end
     with pytest.raises(InputError, match="single-support"):
         steady_stride_window_s(replace(plan, phase=np.full(len(plan.phase), "double", dtype=object)))
+
+
+def test_lipm_walk_transfers_the_load_with_its_zmp_and_lands_softly() -> None:
+    """The LIPM walk (rolling module, flat feet) has a LIPM_DOUBLE_SUPPORT_S transfer at every switch: the
+    landing foot's load share follows the ZMP's linear transfer from 0 to 1 (1e-9), and the swing meets the
+    ground at the stance path's own speed: the spheres' sink as the load comes on (measured 7.4 mm/s, < 1 cm/s;
+    within 1 mm/s of the path 5 ms on: no impact). ``double_support_s=0`` keeps the thesis's instant switches."""
+    plan = plan_walk(SPEC, pattern="lipm", steps=5)
+    assert plan.parameters["double_support_s"] == LIPM_DOUBLE_SUPPORT_S
+    phase = np.asarray(plan.phase)
+    double = phase == "double"
+    edges = np.flatnonzero(np.diff(double.astype(int))) + 1
+    runs = [(i0, i1) for i0, i1 in zip(edges[:-1], edges[1:]) if double[i0]]
+    assert len(runs) == 4 and all(i1 - i0 == round(LIPM_DOUBLE_SUPPORT_S / 0.001) for i0, i1 in runs)
+    for (i0, i1), swing in zip(runs, plan.swings):
+        u = np.arange(i1 - i0) / (i1 - i0)
+        np.testing.assert_allclose(plan.feet.load_share[i0:i1, swing.side], u, atol=1e-9)
+        vz = plan.foot_velocity_in_world_m_s[i0:i0 + 6, swing.side, 2]  # m/s from the touch-down
+        assert np.max(np.abs(vz)) < 0.01 and abs(vz[0] - vz[5]) < 1e-3
+    instant = plan_walk(SPEC, pattern="lipm", steps=5, double_support_s=0.0)
+    assert "double" not in set(np.asarray(instant.phase)) and instant.parameters["double_support_s"] == 0.0

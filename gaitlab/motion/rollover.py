@@ -14,8 +14,10 @@ For a :class:`gaitlab.motion.lipm.CoMPlan` (CoM, ZMP reference, footholds, swing
   split between the feet by where it lies on the segment joining their centres of
   pressure ("split by the ZMP"): in a walking double support (``phase == "double"``) the
   trailing foot's toe point (where its toe rocker carries its share, TOE_POINT_ITERATIONS)
-  and the leading foot's heel point (``cop_heel_m`` ahead of the foothold), else (standing, shifting, stopping, flat feet)
-  each foot's point level with the reference.
+  and the leading foot's heel point (``cop_heel_m`` ahead of the foothold; a flat foot's
+  ``cop_flat_double_m``, e.g. the LIPM's support point: its load share then follows the ZMP's
+  linear transfer from 0 to 1), else (standing, shifting, stopping, flat feet) each foot's
+  point level with the reference.
 - **ankle path in stance**: where the loaded, rolling foot puts it
   (:func:`gaitlab.motion.foot_contact.stance_foot_offset`: the rockers, the spheres' sink
   under ``share · m (g + c̈_z)``, the passive toe), so the plan meets the ground it will
@@ -197,7 +199,8 @@ def plan_feet(spec: BodySpec, plan: CoMPlan, body_mass_kg: float, *, heel_strike
               toe_off_rad: float = 0.0, roll_s: float = DEFAULT_ROLL_S, heel_off_s: float = DEFAULT_HEEL_OFF_S,
               apex_m: float = 0.05, cop_heel_m: float = -0.04, cop_toe_m: float = 0.11,
               contact_stiffness_n_m: float = 2.0e5, toe_stiffness_nm_rad: float = 0.6 * 180 / np.pi,
-              gravity_m_s2: float = STANDARD_GRAVITY_M_S2, tilt_fraction: float = 0.0) -> FeetPlan:
+              gravity_m_s2: float = STANDARD_GRAVITY_M_S2, tilt_fraction: float = 0.0,
+              cop_flat_double_m: float | None = None) -> FeetPlan:
     """Both feet along ``plan`` (module docstring).
 
     Parameters
@@ -209,6 +212,8 @@ def plan_feet(spec: BodySpec, plan: CoMPlan, body_mass_kg: float, *, heel_strike
     roll_s : heel strike to foot flat, s. heel_off_s : heel-off before the other foot's touch-down, s.
     apex_m : flat sole clearance at mid-swing (the ankle ``apex_m`` above its standing height), m.
     cop_heel_m, cop_toe_m : the heel and toe reference points ahead of the foothold, m.
+    cop_flat_double_m : in a walking double support, the reference point of a foot that is not heel up,
+        m ahead of the foothold (default ``cop_heel_m``).
     contact_stiffness_n_m, toe_stiffness_nm_rad : the simulator's sphere and toe springs.
     tilt_fraction : between its rockers each stance foot is pitched toes up by this fraction (0–1) of the
         tilt that carries its load at its centre of pressure (:func:`_tilted_pitch`); 0: flat.
@@ -272,7 +277,8 @@ def plan_feet(spec: BodySpec, plan: CoMPlan, body_mass_kg: float, *, heel_strike
     heel_up = pitch > 0
     for side in (0, 1):
         walking = walking_double & stance[:, side]
-        cop[walking, side, 0] = foothold[walking, side, 0] + np.where(heel_up[walking, side], cop_toe_m, cop_heel_m)
+        flat = cop_heel_m if cop_flat_double_m is None else cop_flat_double_m
+        cop[walking, side, 0] = foothold[walking, side, 0] + np.where(heel_up[walking, side], cop_toe_m, flat)
     for side in (0, 1):
         cop[single & (plan.support == side), side, :2] = ref[single & (plan.support == side)]
     double = plan.support == DOUBLE

@@ -1,7 +1,7 @@
 """Walking plan for experiment 1: CoM pattern + swing feet + closed-form IK → 12 joint targets.
 
-:func:`plan_walk` runs a CoM planner (``"lipm"``: the thesis's 3D-LIPM pattern without
-double support, :mod:`gaitlab.motion.lipm`; ``"preview"``: ZMP preview control with double
+:func:`plan_walk` runs a CoM planner (``"lipm"``: the thesis's 3D-LIPM pattern, here with a
+short ZMP transfer at each switch, :mod:`gaitlab.motion.lipm`; ``"preview"``: ZMP preview control with double
 support, :mod:`gaitlab.motion.preview`), moves the swing feet on
 :func:`gaitlab.motion.swing.swing_trajectory` (flat, vertical-only lift-off/touch-down),
 keeps the trunk upright and solves both legs with :func:`gaitlab.motion.ik.leg_ik`.
@@ -28,9 +28,9 @@ centres of pressure the feed-forward puts the plan's force at. The preview patte
 rolls heel to toe (heel strike with the toes ``heel_strike_rad`` up, foot flat, heel-off,
 push-off over the passive toe to ``toe_off_rad``, double support ``double_support_s`` =
 :data:`ROLLING_DOUBLE_SUPPORT_S`; its ZMP reference rolls from the heel point to the toe
-point of each foot, :func:`gaitlab.motion.preview.plan_preview_walk`); the LIPM keeps its
-flat feet and instant support switches. ``"flat"`` is the thesis's flat swing of
-:mod:`gaitlab.motion.swing` (vertical-only lift-off and touch-down) with rigid stance feet.
+point of each foot, :func:`gaitlab.motion.preview.plan_preview_walk`); the LIPM keeps its flat feet,
+each switch a ZMP transfer of :data:`LIPM_DOUBLE_SUPPORT_S` (0: the thesis's instant switches) whose
+load share the feet follow. ``"flat"``: the thesis's flat swing (:mod:`gaitlab.motion.swing`), rigid stance feet.
 """
 
 from __future__ import annotations
@@ -43,7 +43,7 @@ from gaitlab.constants import STANDARD_GRAVITY_M_S2
 from gaitlab.errors import InputError
 from gaitlab.model.body import ACTUATED_JOINTS, SIDES, BodySpec
 from gaitlab.motion.ik import ankle_from_sole, foot_pose, leg_ik, sole_from_ankle, whole_body_com_in_world
-from gaitlab.motion.lipm import CoMPlan, plan_lipm_walk
+from gaitlab.motion.lipm import CoMPlan, plan_lipm_walk, point_mass_zmp
 from gaitlab.motion.preview import plan_preview_walk
 from gaitlab.motion.rollover import DEFAULT_HEEL_STRIKE_RAD, DEFAULT_TOE_OFF_RAD, FeetPlan, plan_feet
 from gaitlab.motion.swing import DEFAULT_VERTICAL_FRACTION, swing_trajectory
@@ -75,6 +75,8 @@ ROLLING_ZMP_SINGLE_HEEL_M = -0.025
 ROLLING_TILT_FRACTION = 0.7  #: ... its stance feet's toe-up tilt (plan_feet's ``tilt_fraction``) ...
 #: ... and its stop's ramp, s (over a step the closing foot sat on the switch threshold: 2 spurious contacts).
 ROLLING_STOP_RAMP_S = ROLLING_DOUBLE_SUPPORT_S
+#: LIPM walk: ZMP transfer per switch, s (0 landed 1.95 body weights); launch, m (0.04: shift ZMP behind the heel).
+LIPM_DOUBLE_SUPPORT_S, LIPM_LAUNCH_COM_AHEAD_M = 0.08, 0.08
 
 
 @dataclass(frozen=True)
@@ -143,8 +145,7 @@ def _feet(plan: CoMPlan, apex_m: float, vertical_fraction: float) -> tuple[np.nd
         during = (t >= swing.start_s - 1e-12) & (t <= swing.end_s + 1e-12)
         pos, vel = swing_trajectory(t[during] - swing.start_s, swing.end_s - swing.start_s,
                                     swing.lift_off_in_world_m, swing.touch_down_in_world_m, apex_m, vertical_fraction)
-        position[during, swing.side] = pos
-        velocity[during, swing.side] = vel
+        position[during, swing.side], velocity[during, swing.side] = pos, vel
         position[t > swing.end_s + 1e-12, swing.side] = swing.touch_down_in_world_m
     return position, velocity
 
@@ -177,15 +178,13 @@ def correct_com(plan: CoMPlan, zmp_correction_m: np.ndarray, horizon_s: float = 
     e = np.asarray(zmp_correction_m, float)
     if e.shape != plan.zmp_in_world_m.shape or not np.all(np.isfinite(e)):
         raise InputError(f"walk plan: zmp_correction_m must be finite with shape {plan.zmp_in_world_m.shape}")
-    dt = float(plan.time_s[1] - plan.time_s[0])
-    g = float(plan.parameters.get("gravity_m_s2", STANDARD_GRAVITY_M_S2))
+    dt, g = float(plan.time_s[1] - plan.time_s[0]), float(plan.parameters.get("gravity_m_s2", STANDARD_GRAVITY_M_S2))
     com, vel, acc = plan.com_in_world_m.copy(), plan.com_velocity_in_world_m_s.copy(), plan.com_acceleration_in_world_m_s2.copy()
     for axis in (0, 1):
         states, _ = preview_track(-e[:, axis] + 0.0, dt, plan.com_height_m, horizon_s, g)
         com[:, axis] += states[:, 0] - states[0, 0]
         vel[:, axis] += states[:, 1]
         acc[:, axis] += states[:, 2]
-    from gaitlab.motion.lipm import point_mass_zmp
     return replace(plan, com_in_world_m=com, com_velocity_in_world_m_s=vel, com_acceleration_in_world_m_s2=acc,
                    zmp_in_world_m=point_mass_zmp(com, acc, g))
 
@@ -222,7 +221,7 @@ def plan_walk(spec: BodySpec, *, pattern: str = "lipm", steps: int = 10,
     Parameters
     ----------
     spec : body specification.
-    pattern : "lipm" (thesis, no double support) or "preview" (ZMP preview control).
+    pattern : "lipm" (thesis, ``double_support_s`` default LIPM_DOUBLE_SUPPORT_S) or "preview" (ZMP preview control).
     steps : number of steps including the first and the closing one (≥ 3).
     step_length_m : distance between consecutive footholds, m (LIPM: the first and last
         steps are somewhat longer, see :func:`plan_lipm_walk`).
@@ -277,6 +276,9 @@ def plan_walk(spec: BodySpec, *, pattern: str = "lipm", steps: int = 10,
         planner_options = {"double_support_s": ROLLING_DOUBLE_SUPPORT_S, "zmp_heel_m": ROLLING_ZMP_HEEL_M,
                            "zmp_toe_m": ROLLING_ZMP_TOE_M, "zmp_single_heel_m": ROLLING_ZMP_SINGLE_HEEL_M,
                            "stop_ramp_s": ROLLING_STOP_RAMP_S, **planner_options}
+    elif pattern == "lipm":
+        planner_options = {"double_support_s": LIPM_DOUBLE_SUPPORT_S, "launch_com_ahead_m": LIPM_LAUNCH_COM_AHEAD_M,
+                           **planner_options}
     if support_point_forward_m is None:
         support_point_forward_m = 0.0 if rolling_preview else DEFAULT_SUPPORT_POINT_FORWARD_M
     plan = planner(step_length_m, width, step_period_s, steps, com_height_m, standing_com, dt_s=dt_s,
@@ -294,7 +296,8 @@ def plan_walk(spec: BodySpec, *, pattern: str = "lipm", steps: int = 10,
                               cop_toe_m=planner_options.get("zmp_toe_m", 0.11),
                               contact_stiffness_n_m=contact_stiffness_n_m, toe_stiffness_nm_rad=toe_stiffness_nm_rad,
                               gravity_m_s2=plan.parameters.get("gravity_m_s2", STANDARD_GRAVITY_M_S2),
-                              tilt_fraction=ROLLING_TILT_FRACTION if rolling_preview else 0.0)
+                              tilt_fraction=ROLLING_TILT_FRACTION if rolling_preview else 0.0,
+                              cop_flat_double_m=support_point_forward_m if pattern == "lipm" else None)
         ankles, rotations = feet_plan.ankle_in_world_m, feet_plan.rotation_in_world
         sole = sole_from_ankle(spec, ankles, rotations)
         sole_velocity = np.gradient(sole, plan.time_s, axis=0)
@@ -304,26 +307,23 @@ def plan_walk(spec: BodySpec, *, pattern: str = "lipm", steps: int = 10,
         ankles = ankle_from_sole(spec, sole, eye)
         rotations = np.broadcast_to(eye, ankles.shape[:-1] + (3, 3))
         toe_q = np.zeros(ankles.shape[:2])
-    feet_velocity = sole_velocity
-    toe_w = toe_q  # (N, 2) per foot
     trunk = plan.com_in_world_m - first_guess
     for _ in range(com_iterations):
         q = _solve_legs(spec, trunk, eye, ankles, rotations, check_limits=False)
-        trunk = trunk + plan.com_in_world_m - whole_body_com_in_world(spec, q, trunk, eye, toe_w)
+        trunk = trunk + plan.com_in_world_m - whole_body_com_in_world(spec, q, trunk, eye, toe_q)
     q = _solve_legs(spec, trunk, eye, ankles, rotations, check_limits=check_limits)
-    com = whole_body_com_in_world(spec, q, trunk, eye, toe_w)
+    com = whole_body_com_in_world(spec, q, trunk, eye, toe_q)
     qd = np.gradient(q, plan.time_s, axis=0, edge_order=2)
 
     params = dict(plan.parameters, pattern=pattern, body=spec.name, swing_apex_m=swing_apex_m, feet=feet,
                   heel_strike_deg=float(np.degrees(heel)) if feet == "rolling" else 0.0,
                   toe_off_deg=float(np.degrees(toe)) if feet == "rolling" else 0.0,
-                  vertical_fraction=vertical_fraction, com_iterations=com_iterations,
-                  check_limits=check_limits, ankle_height_m=spec.ankle_height_m,
-                  walking_hip_height_m=float(trunk[plan.support >= 0, 2].mean()))
+                  vertical_fraction=vertical_fraction, com_iterations=com_iterations, check_limits=check_limits,
+                  ankle_height_m=spec.ankle_height_m, walking_hip_height_m=float(trunk[plan.support >= 0, 2].mean()))
     return WalkPlan(
         time_s=plan.time_s, q_rad=q, qd_rad_s=qd, com_plan_in_world_m=plan.com_in_world_m, com_in_world_m=com,
         zmp_plan_in_world_m=plan.zmp_in_world_m, zmp_reference_in_world_m=plan.zmp_reference_in_world_m,
-        foot_position_in_world_m=sole, foot_velocity_in_world_m_s=feet_velocity, trunk_position_in_world_m=trunk,
+        foot_position_in_world_m=sole, foot_velocity_in_world_m_s=sole_velocity, trunk_position_in_world_m=trunk,
         support=plan.support, phase=plan.phase, footholds_in_world_m=plan.footholds_in_world_m,
         foothold_sides=plan.foothold_sides, initial_trunk_position_in_world_m=trunk[0].copy(),
         initial_trunk_quaternion_xyzw=np.array([0.0, 0.0, 0.0, 1.0]),
