@@ -59,7 +59,7 @@ def experiment_1(options: WalkOptions | None = None, *, out=None, runs_root=RUNS
     angles alone, settling ``settle_s`` first. ``push`` = (time s, duration s, force (3,) N)
     pushes the trunk (a disturbance for the stabilizer's tests).
     """
-    from gaitlab.motion.walk import plan_walk, steady_stride_window_s
+    from gaitlab.motion.walk import LIPM_LAUNCH_COM_AHEAD_M, plan_walk, steady_stride_window_s
     options = options_from(WalkOptions, options, kwargs)
     params, pattern, push, balance = options.sim_params, options.pattern, options.push, options.balance
     spec = preset(options.preset_name, options.height_m, options.mass_kg)
@@ -68,6 +68,8 @@ def experiment_1(options: WalkOptions | None = None, *, out=None, runs_root=RUNS
     walk_options = dict(pattern=pattern, steps=options.steps, dt_s=params.dt_s, step_length_m=step_length_m,
                         step_period_s=step_period_s, contact_stiffness_n_m=params.contact_stiffness_n_m,
                         toe_stiffness_nm_rad=params.toe_stiffness_nm_rad, gravity_m_s2=params.gravity_m_s2)
+    if pattern == "lipm" and params.servo == "impedance":  # measured: see LIPM_LAUNCH_COM_AHEAD_M
+        walk_options["launch_com_ahead_m"] = LIPM_LAUNCH_COM_AHEAD_M
     plan = plan_walk(spec, **walk_options)
     urdf = urdf_for(spec, rig=False)
     ff = None

@@ -75,7 +75,8 @@ ROLLING_ZMP_SINGLE_HEEL_M = -0.025
 ROLLING_TILT_FRACTION = 0.7  #: ... its stance feet's toe-up tilt (plan_feet's ``tilt_fraction``) ...
 #: ... and its stop's ramp, s (over a step the closing foot sat on the switch threshold: 2 spurious contacts).
 ROLLING_STOP_RAMP_S = ROLLING_DOUBLE_SUPPORT_S
-#: LIPM walk: ZMP transfer per switch, s (0 landed 1.95 body weights); launch, m (0.04: shift ZMP behind the heel).
+#: LIPM walk: ZMP transfer per switch, s (0 landed 1.95 body weights). Launch on the impedance servo, m
+#: (experiment 1 passes it; 0.04, the planner's, put the shift's ZMP behind the heel; the motor tips at 0.08).
 LIPM_DOUBLE_SUPPORT_S, LIPM_LAUNCH_COM_AHEAD_M = 0.08, 0.08
 
 
@@ -277,8 +278,7 @@ def plan_walk(spec: BodySpec, *, pattern: str = "lipm", steps: int = 10,
                            "zmp_toe_m": ROLLING_ZMP_TOE_M, "zmp_single_heel_m": ROLLING_ZMP_SINGLE_HEEL_M,
                            "stop_ramp_s": ROLLING_STOP_RAMP_S, **planner_options}
     elif pattern == "lipm":
-        planner_options = {"double_support_s": LIPM_DOUBLE_SUPPORT_S, "launch_com_ahead_m": LIPM_LAUNCH_COM_AHEAD_M,
-                           **planner_options}
+        planner_options = {"double_support_s": LIPM_DOUBLE_SUPPORT_S, **planner_options}
     if support_point_forward_m is None:
         support_point_forward_m = 0.0 if rolling_preview else DEFAULT_SUPPORT_POINT_FORWARD_M
     plan = planner(step_length_m, width, step_period_s, steps, com_height_m, standing_com, dt_s=dt_s,
