@@ -21,15 +21,18 @@ from gaitlab.motion.ik import foot_pose
 from gaitlab.motion.replay_plan import FLAT_FADE_S, MAX_ROLL_RATE_DEG_S, SINK_SMOOTHING_S
 
 
-def _rz(angle_rad) -> np.ndarray:
+def yaw_matrices(angle_rad) -> np.ndarray:
+    """(N, 3, 3) rotations about z by ``angle_rad`` (N,), rad."""
     return Rotation.from_euler("z", np.atleast_1d(angle_rad)[:, None]).as_matrix()
 
 
-def _ry(angle_rad) -> np.ndarray:
+def pitch_matrices(angle_rad) -> np.ndarray:
+    """(N, 3, 3) rotations about y by ``angle_rad`` (N,), rad."""
     return Rotation.from_euler("y", np.atleast_1d(angle_rad)[:, None]).as_matrix()
 
 
-def _mv(matrix: np.ndarray, vector: np.ndarray) -> np.ndarray:
+def rotate(matrix: np.ndarray, vector: np.ndarray) -> np.ndarray:
+    """``matrix @ vector`` over the leading axes: (…, 3, 3) times (…, 3)."""
     return np.einsum("...ij,...j->...i", matrix, vector)
 
 
@@ -80,7 +83,7 @@ def source_feet(spec: BodySpec, q_src: np.ndarray, sagittal: bool):
             pitch = Rotation.from_matrix(rotation[side]).as_euler("ZYX")[:, 1]
             ankle[side] = ankle[side].copy()
             ankle[side][:, 1] = spec.hip_y_m(side)
-            rotation[side] = _ry(pitch)
+            rotation[side] = pitch_matrices(pitch)
     return ankle, rotation
 
 
@@ -118,9 +121,9 @@ def stance_feet(spec, params, stances, yaw, pitch, force, flat_below, n, sagitta
                                   toe_stiffness_nm_rad=params.toe_stiffness_nm_rad, flat_progress=progress[side],
                                   spheres=spheres)
         feet[side] = foot
-        offset_world[side] = _mv(_rz(heading[side]), foot.ankle_offset_m)
+        offset_world[side] = rotate(yaw_matrices(heading[side]), foot.ankle_offset_m)
         toe[side] = foot.toe_rad
     return heading, pitch_out, offset_world, toe, progress, feet
 
 
-__all__ = ["source_feet", "stance_feet", "stance_pitch"]
+__all__ = ["pitch_matrices", "rotate", "source_feet", "stance_feet", "stance_pitch", "yaw_matrices"]

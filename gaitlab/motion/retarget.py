@@ -56,7 +56,7 @@ from scipy.spatial.transform import Rotation
 
 from gaitlab.errors import InputError
 from gaitlab.model.body import ACTUATED_JOINTS, SIDES, BodySpec, joint_limits_rad
-from gaitlab.motion.planted_feet import source_feet, stance_feet
+from gaitlab.motion.planted_feet import pitch_matrices, rotate, source_feet, stance_feet, yaw_matrices
 from gaitlab.runlength import true_runs
 from gaitlab.motion.replay_plan import (
     FLAT_FADE_S, LOAD_LOWPASS_HZ, MAX_ROLL_RATE_DEG_S, OUTER_PASSES, SAGITTAL_LOCKS, SINK_SMOOTHING_S, ReplayPlan,
@@ -66,18 +66,6 @@ from gaitlab.motion.retarget_swing import swing_corrections, swing_lift
 from gaitlab.motion.stance import load_share, source_stance
 from gaitlab.motion.trial import JointTrial
 from gaitlab.motion.trunk_solve import ReachLimitedLegs, initial_footholds, solve_trunk
-
-
-def _rz(angle_rad) -> np.ndarray:
-    return Rotation.from_euler("z", np.atleast_1d(angle_rad)[:, None]).as_matrix()
-
-
-def _ry(angle_rad) -> np.ndarray:
-    return Rotation.from_euler("y", np.atleast_1d(angle_rad)[:, None]).as_matrix()
-
-
-def _mv(matrix: np.ndarray, vector: np.ndarray) -> np.ndarray:
-    return np.einsum("...ij,...j->...i", matrix, vector)
 
 
 def _lowpass(x: np.ndarray, cutoff_hz: float, dt_s: float) -> np.ndarray:
@@ -147,7 +135,7 @@ def retarget(trial: JointTrial, spec: BodySpec, body_mass_kg: float, com_fn, *,
     for outer in range(OUTER_PASSES):
         heading, pitch_out, offset_world, toe, progress, feet = stance_feet(
             spec, params, stances, yaw, pitch, force, flat_below, n, sagittal, dt_s)
-        rotation_stance = {s: np.einsum("nij,njk->nik", _rz(heading[s]), _ry(pitch_out[s])) for s in SIDES}
+        rotation_stance = {s: np.einsum("nij,njk->nik", yaw_matrices(heading[s]), pitch_matrices(pitch_out[s])) for s in SIDES}
         # the source's flat ankle relative to the trunk (ankle minus where the rocker and the load put it)
         flat_ankle = {s: ankle_src[s] - offset_world[s] - np.array([0.0, 0.0, h]) for s in SIDES}
         if footholds is None:
@@ -157,7 +145,7 @@ def retarget(trial: JointTrial, spec: BodySpec, body_mass_kg: float, com_fn, *,
         for k, s in enumerate(SIDES):
             f = feet[s]
             point = f.foot_force_fraction[:, None] * f.foot_point_m + (1 - f.foot_force_fraction[:, None]) * f.toe_point_m
-            cop_offset[s] = _mv(_rz(heading[s]), point)
+            cop_offset[s] = rotate(yaw_matrices(heading[s]), point)
         com_z = trunk[:, 2] + com_offset[:, 2]
         com_z_dd = np.gradient(np.gradient(com_z, dt_s), dt_s)
         balance = {"com_offset": com_offset, "com_offset_dd": np.gradient(np.gradient(com_offset, dt_s, axis=0),
