@@ -186,7 +186,7 @@ def _dispatch(args) -> int:
         else:
             params = None
             if args.servo != "impedance":
-                from gaitlab.sim import SimParams
+                from gaitlab.params import SimParams
                 params = SimParams(servo=args.servo)
             replay = experiments.ReplayOptions(
                 trial_path=args.trial, strides=args.strides, duration_s=args.duration,

@@ -54,17 +54,12 @@ import pybullet_data  # noqa: E402
 from scipy.spatial.transform import Rotation
 
 from gaitlab.errors import InputError
-from gaitlab.feedback import BalanceFeedback, TrunkFeedback, balance_state, dcm_gains, orientation_error_rad
+from gaitlab.feedback import BalanceFeedback, TrunkFeedback, balance_state
 from gaitlab.model import ACTUATED_JOINTS, ALL_JOINTS, RIG_JOINTS, RIG_MOUNT_JOINT, SIDES, TOE_JOINTS, BodySpec
-from gaitlab.model.geometry import BODY_LINKS, LEG_LINKS, SPHERE_MASS_KG, link_coms_m, sphere_sites
-from gaitlab.params import SERVOS, FaultLimits, SimParams, check_faults, check_servo_stability, torque_limits_nm
-from gaitlab.profiling import PROFILE_PARTS, timed_parts
+from gaitlab.model.geometry import BODY_LINKS, SPHERE_MASS_KG, link_coms_m, sphere_sites
+from gaitlab.params import FaultLimits, SimParams, check_faults, check_servo_stability, torque_limits_nm
+from gaitlab.profiling import timed_parts
 from gaitlab.simlog import SimLog, derive_sphere_columns
-
-# Re-exported for the modules that import them from here: the parameters (gaitlab.params), the
-# feedback laws (gaitlab.feedback), the link names (gaitlab.model.geometry) and the profiling parts.
-_REEXPORTS = (BalanceFeedback, TrunkFeedback, dcm_gains, orientation_error_rad, SERVOS, FaultLimits, LEG_LINKS,
-              PROFILE_PARTS)
 
 
 class Simulator:
@@ -83,7 +78,7 @@ class Simulator:
     #: Profiling hook (``None``: off, the loop as it always runs). A dict, given to the
     #: constructor or set here on the class (every simulator a run creates then uses it; what
     #: ``gaitlab bench`` does in its own process), makes :meth:`run` time each part of its loop
-    #: into it: seconds per part of :data:`PROFILE_PARTS`, ``total`` (the loop's ``wall_s``),
+    #: into it: seconds per part of :data:`gaitlab.profiling.PROFILE_PARTS`, ``total`` (the loop's ``wall_s``),
     #: ``steps`` and ``runs`` (one entry per run: servo, steps, feed-forward, trunk feedback),
     #: summed over the runs. The timed loop is the same loop, each part called through a timer.
     profile: dict | None = None
@@ -669,6 +664,4 @@ def bare_step_cost_us(urdf_path: Path, spec: BodySpec, n_steps: int = 2000, para
         return float(np.median(times) * 1e6)
 
 
-__all__ = ["BODY_LINKS", "BalanceFeedback", "FaultLimits", "PROFILE_PARTS", "SimParams", "Simulator", "TrunkFeedback",
-           "dcm_gains", "orientation_error_rad", "torque_limits_nm",
-           "bare_step_cost_us"]
+__all__ = ["Simulator", "bare_step_cost_us"]

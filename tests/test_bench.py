@@ -11,7 +11,10 @@ import pytest
 from gaitlab.tools import bench
 from gaitlab.errors import InputError
 from gaitlab.model import preset
-from gaitlab.sim import PROFILE_PARTS, SimParams, Simulator, TrunkFeedback
+from gaitlab.feedback import TrunkFeedback
+from gaitlab.params import SimParams
+from gaitlab.profiling import PROFILE_PARTS
+from gaitlab.sim import Simulator
 
 N = 300
 

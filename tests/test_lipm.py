@@ -5,9 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from gaitlab.constants import STANDARD_GRAVITY_M_S2
 from gaitlab.errors import InputError
 from gaitlab.motion.lipm import (
-    DOUBLE, GRAVITY_M_S2, LEFT, RIGHT, initial_velocity_for, lipm_state, orbital_energy, plan_lipm_walk,
+    DOUBLE, LEFT, RIGHT, initial_velocity_for, lipm_state, orbital_energy, plan_lipm_walk,
     time_constant_s,
 )
 
@@ -22,7 +23,7 @@ def test_orbital_energy_conserved_along_closed_form() -> None:
     t = np.linspace(0.0, 1.0, 201)[:, None]
     x, v = lipm_state(x0, v0, t, Z_C)
     e0 = orbital_energy(x0, v0, Z_C)
-    scale = np.abs(e0) + GRAVITY_M_S2 / (2 * Z_C) * x0**2 + 0.5 * v0**2  # size of the two terms
+    scale = np.abs(e0) + STANDARD_GRAVITY_M_S2 / (2 * Z_C) * x0**2 + 0.5 * v0**2  # size of the two terms
     assert np.max(np.abs(orbital_energy(x, v, Z_C) - e0) / scale) < 1e-9
 
 
@@ -30,7 +31,7 @@ def test_closed_form_solves_the_pendulum_equation() -> None:
     dt = 1e-4
     t = np.arange(0, 0.8, dt)
     x, v = lipm_state(0.05, -0.3, t, Z_C)
-    assert np.max(np.abs(np.gradient(v, dt)[2:-2] - GRAVITY_M_S2 / Z_C * x[2:-2])) < 1e-6  # m/s²
+    assert np.max(np.abs(np.gradient(v, dt)[2:-2] - STANDARD_GRAVITY_M_S2 / Z_C * x[2:-2])) < 1e-6  # m/s²
     assert np.max(np.abs(np.gradient(x, dt)[2:-2] - v[2:-2])) < 1e-6  # m/s
     x_back, v_back = lipm_state(*lipm_state(0.05, -0.3, 0.4, Z_C), -0.4, Z_C)
     assert x_back == pytest.approx(0.05, abs=1e-12) and v_back == pytest.approx(-0.3, abs=1e-12)
@@ -137,7 +138,7 @@ def test_timeline_joins_segments_on_the_dt_grid_with_the_point_mass_zmp() -> Non
 
 def test_pattern_takes_gravity() -> None:
     """The LIPM pattern is planned for the g it is given (T_c = sqrt(z_c / g)), default 9.81."""
-    assert GRAVITY_M_S2 == 9.81
+    assert STANDARD_GRAVITY_M_S2 == 9.81
     plan_9 = plan_lipm_walk(**PLAN, gravity_m_s2=9.0)
     plan_981 = plan_lipm_walk(**PLAN)
     assert plan_9.parameters["gravity_m_s2"] == 9.0 and plan_981.parameters["gravity_m_s2"] == 9.81
@@ -185,7 +186,7 @@ def test_transfers_move_the_zmp_linearly_between_the_footholds_with_exact_lipm_d
         assert plan.swings[k + 1].start_s == pytest.approx(plan.time_s[i1], abs=1e-9)
     walking = slice(runs[0][0] - round(PLAN["step_period_s"] / 2 / 0.001), runs[-1][1])
     rel = plan.com_in_world_m[walking, :2] - plan.zmp_in_world_m[walking]
-    np.testing.assert_allclose(plan.com_acceleration_in_world_m_s2[walking, :2], GRAVITY_M_S2 / Z_C * rel, atol=1e-9)
+    np.testing.assert_allclose(plan.com_acceleration_in_world_m_s2[walking, :2], STANDARD_GRAVITY_M_S2 / Z_C * rel, atol=1e-9)
     v, a = plan.com_velocity_in_world_m_s, plan.com_acceleration_in_world_m_s2
     assert np.max(np.abs(np.diff(v, axis=0))) <= 1.01 * np.max(np.abs(a)) * 0.001  # velocity continuous
     assert np.max(np.abs(v[[0, -1]])) < 1e-12

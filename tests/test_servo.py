@@ -20,7 +20,8 @@ import pytest
 from gaitlab.errors import InputError
 from gaitlab.model import ACTUATED_JOINTS, RIG_JOINTS, preset
 from gaitlab.model.body import LEG_JOINTS
-from gaitlab.sim import SimParams, Simulator
+from gaitlab.params import SimParams
+from gaitlab.sim import Simulator
 from replays import rig_model
 
 SPEC = preset("wilson")

@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 
 from gaitlab.model import ACTUATED_JOINTS, preset
-from gaitlab.sim import FaultLimits, SimParams, Simulator
+from gaitlab.params import FaultLimits, SimParams
+from gaitlab.sim import Simulator
 
 #: The stiff position motor: these tests check the contact model and the fault checks, not the servo.
 MOTOR = SimParams(servo="motor")

@@ -5,13 +5,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from gaitlab.analysis.support import signed_distance_to_polygon, support_margin, support_polygon
+from gaitlab.analysis.support import signed_distance_to_polygon, support_margin, convex_hull_xy
 
 SQUARE = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0], [0.5, 0.5], [0.2, 0.7]])
 
 
 def test_hull_drops_interior_points_and_is_counter_clockwise():
-    v = support_polygon(SQUARE)
+    v = convex_hull_xy(SQUARE)
     assert len(v) == 4
     signed_area = 0.5 * np.sum(v[:, 0] * np.roll(v[:, 1], -1) - np.roll(v[:, 0], -1) * v[:, 1])
     assert signed_area == pytest.approx(1.0, abs=1e-12)
@@ -25,11 +25,11 @@ def test_hull_drops_interior_points_and_is_counter_clockwise():
     ((2.0, 2.0), -np.sqrt(2.0)),    # outside a corner: distance to the vertex
 ])
 def test_signed_distance_to_a_square(point, expected):
-    assert signed_distance_to_polygon(point, support_polygon(SQUARE)) == pytest.approx(expected, abs=1e-12)
+    assert signed_distance_to_polygon(point, convex_hull_xy(SQUARE)) == pytest.approx(expected, abs=1e-12)
 
 
 def test_single_point_support():
-    v = support_polygon([[0.1, 0.2], [0.1, 0.2]])  # coincident points are one point
+    v = convex_hull_xy([[0.1, 0.2], [0.1, 0.2]])  # coincident points are one point
     assert v.shape == (1, 2)
     assert signed_distance_to_polygon((0.1, 0.2), v) == pytest.approx(0.0, abs=1e-12)
     assert signed_distance_to_polygon((0.4, 0.6), v) == pytest.approx(-0.5, abs=1e-12)
@@ -37,7 +37,7 @@ def test_single_point_support():
 
 def test_two_and_collinear_points_are_a_segment():
     for pts in ([[0.0, 0.0], [1.0, 0.0]], [[0.0, 0.0], [0.3, 0.0], [1.0, 0.0], [0.6, 0.0]]):
-        v = support_polygon(pts)
+        v = convex_hull_xy(pts)
         assert v.shape == (2, 2)
         assert sorted(v[:, 0]) == pytest.approx([0.0, 1.0])
         assert signed_distance_to_polygon((0.5, 0.0), v) == pytest.approx(0.0, abs=1e-12)
@@ -46,7 +46,7 @@ def test_two_and_collinear_points_are_a_segment():
 
 
 def test_empty_support_is_nan():
-    assert np.isnan(signed_distance_to_polygon((0.0, 0.0), support_polygon(np.zeros((0, 2)))))
+    assert np.isnan(signed_distance_to_polygon((0.0, 0.0), convex_hull_xy(np.zeros((0, 2)))))
 
 
 def test_per_step_margin_matches_single_steps_and_cop_is_never_outside():
@@ -66,7 +66,7 @@ def test_per_step_margin_matches_single_steps_and_cop_is_never_outside():
     outside = cop + 0.5  # 0.5 m away: always outside a 0.2 m patch
     m_out = support_margin(outside, pos, in_contact)
     for k in np.flatnonzero(loaded)[::7]:
-        v = support_polygon(pos[k, in_contact[k], :2])
+        v = convex_hull_xy(pos[k, in_contact[k], :2])
         assert m_out[k] == pytest.approx(signed_distance_to_polygon(outside[k], v), abs=1e-12)
         assert m_out[k] < -0.3
 
@@ -85,11 +85,11 @@ def test_hull_reuse_error_is_bounded_by_its_tolerance():
     assert np.max(np.abs(reused - exact)) > 0  # the hull really was reused
 
 
-def test_convex_hull_is_the_support_polygon_with_one_degenerate_behaviour():
+def test_convex_hull_is_the_convex_hull_xy_with_one_degenerate_behaviour():
     """convex_hull_xy is the lab's one hull: a CCW polygon, a segment's ends, a point, or empty; never raises."""
     from gaitlab.analysis.support import convex_hull_xy
 
-    assert convex_hull_xy is support_polygon
+    assert convex_hull_xy is convex_hull_xy
     v = convex_hull_xy(SQUARE)
     assert len(v) == 4 and 0.5 * np.sum(v[:, 0] * np.roll(v[:, 1], -1) - np.roll(v[:, 0], -1) * v[:, 1]) == 1.0
     line = np.column_stack([np.linspace(0, 0.2, 5), np.full(5, 0.05)])  # collinear: Qhull would raise

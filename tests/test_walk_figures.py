@@ -12,7 +12,8 @@ from gaitlab.model import preset
 from gaitlab.motion.walk import plan_walk
 from gaitlab.output.style import DPI
 from gaitlab.output.walk_figures import robot_soles_in_world_m, sphere_layout_in_foot_m, write_walk_figures
-from gaitlab.sim import SimParams, Simulator
+from gaitlab.params import SimParams
+from gaitlab.sim import Simulator
 
 SPEC = preset("wilson")
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"

@@ -52,10 +52,6 @@ def convex_hull_xy(points_xy: np.ndarray) -> np.ndarray:
     return _hull(points_xy)[0]
 
 
-#: The support polygon is the convex hull of the loaded contact points.
-support_polygon = convex_hull_xy
-
-
 def _distance_to_segments(point_xy: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Distance of a point to each segment a[k]–b[k], m."""
     ab = b - a
@@ -68,7 +64,7 @@ def _distance_to_segments(point_xy: np.ndarray, a: np.ndarray, b: np.ndarray) ->
 def signed_distance_to_polygon(point_xy: np.ndarray, vertices_xy: np.ndarray) -> float:
     """Signed distance of a point to the boundary of a support polygon, m (positive inside).
 
-    ``vertices_xy`` as returned by :func:`support_polygon`; NaN if it is empty.
+    ``vertices_xy`` as returned by :func:`convex_hull_xy`; NaN if it is empty.
     """
     p = np.asarray(point_xy, float)
     v = np.asarray(vertices_xy, float).reshape(-1, 2)

@@ -35,7 +35,7 @@ class ReplayOptions:
     ``trial_path`` None: the embedded DeepMimic clip. ``strides`` or ``duration_s`` (not
     both; neither: 10 strides of a looping trial, or the whole trial). ``pelvis_compensation``
     None: auto. ``retarget``: one of RETARGET_MODES (None: ``"none"``). ``params`` None: the
-    default :class:`gaitlab.sim.SimParams`. ``height_m``/``mass_kg``: the anthropometric
+    default :class:`gaitlab.params.SimParams`. ``height_m``/``mass_kg``: the anthropometric
     preset's subject.
     """
 

@@ -20,7 +20,8 @@ from gaitlab.experiments.runner import RUNS_ROOT, RunResult, Simulation, execute
 from gaitlab.jsonable import to_jsonable
 from gaitlab.model import ACTUATED_JOINTS, LEG_JOINTS, preset
 from gaitlab.output.rundir import RunDir
-from gaitlab.sim import Simulator, TrunkFeedback
+from gaitlab.feedback import TrunkFeedback
+from gaitlab.sim import Simulator
 from gaitlab.simlog import SimLog
 
 #: Start of a replay left out of its gait metrics (the first steps after the settled start), s.

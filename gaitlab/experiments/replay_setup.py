@@ -17,7 +17,7 @@ import numpy as np
 from gaitlab.errors import InputError
 from gaitlab.experiments.options import ReplayOptions
 from gaitlab.model import ACTUATED_JOINTS
-from gaitlab.sim import SimParams
+from gaitlab.params import SimParams
 
 #: Angles up to this far beyond a joint limit are clipped (and recorded); farther is a bad file (deg).
 CLIP_MARGIN_DEG = 30.0

@@ -11,7 +11,9 @@ from gaitlab.analysis.signals import PHASE_F, PHASE_NAMES
 from gaitlab.errors import InputError
 from gaitlab.experiments.runner import RUNS_ROOT, RunResult, Simulation, execute, urdf_for
 from gaitlab.model import ACTUATED_JOINTS, preset
-from gaitlab.sim import SimParams, Simulator, TrunkFeedback
+from gaitlab.feedback import TrunkFeedback
+from gaitlab.params import SimParams
+from gaitlab.sim import Simulator
 from gaitlab.simlog import SimLog
 
 

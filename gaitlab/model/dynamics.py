@@ -204,30 +204,16 @@ class BodyModel:
         frame origins). Columns in ALL_JOINTS order; the trunk's own degrees of freedom are
         left out, so for a foot it is the point's motion relative to the (upright, fixed) trunk.
         """
-        pin = _pin()
-        m, d = self.model, self.data
-        ids = [self._frame_id(link) for link in links]
-        out = np.empty((len(configurations), len(links), 3, len(ALL_JOINTS)))
-        for k, q in enumerate(configurations):
-            pin.computeJointJacobians(m, d, q)
-            pin.updateFramePlacements(m, d)
-            for i, f in enumerate(ids):
-                jac = pin.getFrameJacobian(m, d, f, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)[:, self._vi]
-                linear = jac[:3]
-                if points_in_world_m is not None:  # v_p = v_o + ω × (p − o)
-                    r = points_in_world_m[k, i] - d.oMf[f].translation
-                    linear = linear - np.cross(r[:, None], jac[3:], axis=0)
-                out[k, i] = linear
-        return out
+        return self.spatial_jacobians(configurations, links, points_in_world_m)[:, :, :3]
 
     def spatial_jacobians(self, configurations: np.ndarray, links: tuple[str, ...],
-                          points_in_world_m: np.ndarray) -> np.ndarray:
+                          points_in_world_m: np.ndarray | None = None) -> np.ndarray:
         """(N, L, 6, 14) Jacobians of points fixed in links w.r.t. the 14 joints: rows linear velocity
         of the point (m/rad) then angular velocity of the link (rad/rad), world axes.
 
         As :meth:`point_jacobians` (trunk's own degrees of freedom left out), with the link's
         angular velocity: ``τ = −Jᵀ (f, m)`` holds a ground force ``f`` at the point and a couple
-        ``m`` on the link against a fixed trunk.
+        ``m`` on the link against a fixed trunk. ``points_in_world_m`` None: the link frame origins.
         """
         pin = _pin()
         m, d = self.model, self.data
@@ -238,9 +224,10 @@ class BodyModel:
             pin.updateFramePlacements(m, d)
             for i, f in enumerate(ids):
                 jac = pin.getFrameJacobian(m, d, f, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)[:, self._vi]
-                r = points_in_world_m[k, i] - d.oMf[f].translation
-                out[k, i, :3] = jac[:3] - np.cross(r[:, None], jac[3:], axis=0)
-                out[k, i, 3:] = jac[3:]
+                out[k, i] = jac
+                if points_in_world_m is not None:  # v_p = v_o + ω × (p − o)
+                    r = points_in_world_m[k, i] - d.oMf[f].translation
+                    out[k, i, :3] -= np.cross(r[:, None], jac[3:], axis=0)
         return out
 
     # ---------------------------------------------------------------- dynamics

@@ -266,7 +266,7 @@ def sole_tilt(spec: BodySpec, cop_from_ankle_m, normal_force_n, *, contact_stiff
     level = np.interp(np.clip(force, grid_f[0], grid_f[-1]), grid_f, np.arange(len(grid_f)))
     below = np.clip(np.floor(level).astype(int), 0, len(grid_f) - 2)
     weight = level - below
-    for rows in (below, below + 1):
+    for rows, share in ((below, 1.0 - weight), (below + 1, weight)):  # interpolated between two loads
         pitch = np.zeros(cop.shape)
         for i in np.unique(rows):
             x = table[i]
@@ -280,7 +280,7 @@ def sole_tilt(spec: BodySpec, cop_from_ankle_m, normal_force_n, *, contact_stiff
             xs, ps = np.maximum.accumulate(x[first:last + 1]), grid_p[first:last + 1]
             sel = rows == i
             pitch[sel] = np.interp(cop[sel], xs, ps)
-        out += (1.0 - weight if rows is below else weight) * pitch
+        out += share * pitch
     # below the table's least load the tilt falls with the load, to none unloaded (a lifting foot is flat)
     return out * np.clip(force / grid_f[0], 0.0, 1.0)
 

@@ -49,22 +49,20 @@ from scipy.interpolate import BPoly
 from gaitlab.constants import STANDARD_GRAVITY_M_S2
 from gaitlab.errors import InputError
 from gaitlab.motion.swing import SwingPhase
-from gaitlab.motion.timeline import Timeline, point_mass_zmp, samples  # noqa: F401 (samples, point_mass_zmp: re-exported)
+from gaitlab.motion.timeline import Timeline, samples
 
-#: Default g of the patterns, m/s²; every planner takes ``gravity_m_s2`` (walk at the simulation's g).
-GRAVITY_M_S2 = STANDARD_GRAVITY_M_S2
 
 #: Support codes of :attr:`CoMPlan.support`.
 DOUBLE, LEFT, RIGHT = -1, 0, 1
 
 
-def time_constant_s(com_height_m: float, gravity_m_s2: float = GRAVITY_M_S2) -> float:
+def time_constant_s(com_height_m: float, gravity_m_s2: float = STANDARD_GRAVITY_M_S2) -> float:
     """T_c = sqrt(z_c / g) in s."""
     return float(np.sqrt(com_height_m / gravity_m_s2))
 
 
 def lipm_state(position_rel_m, velocity_m_s, time_s, com_height_m: float,
-               gravity_m_s2: float = GRAVITY_M_S2) -> tuple[np.ndarray, np.ndarray]:
+               gravity_m_s2: float = STANDARD_GRAVITY_M_S2) -> tuple[np.ndarray, np.ndarray]:
     """Closed-form 3D-LIPM solution (eqs. 13–14), per horizontal axis.
 
     Parameters
@@ -84,14 +82,14 @@ def lipm_state(position_rel_m, velocity_m_s, time_s, com_height_m: float,
 
 
 def orbital_energy(position_rel_m, velocity_m_s, com_height_m: float,
-                   gravity_m_s2: float = GRAVITY_M_S2) -> np.ndarray:
+                   gravity_m_s2: float = STANDARD_GRAVITY_M_S2) -> np.ndarray:
     """Orbital energy per unit mass, E = −(g/2z_c) x² + ẋ²/2 (eqs. 17–18), J/kg."""
     x, v = np.asarray(position_rel_m, float), np.asarray(velocity_m_s, float)
     return -gravity_m_s2 / (2 * com_height_m) * x**2 + 0.5 * v**2
 
 
 def initial_velocity_for(position_start_rel_m, position_end_rel_m, duration_s: float, com_height_m: float,
-                         gravity_m_s2: float = GRAVITY_M_S2) -> np.ndarray:
+                         gravity_m_s2: float = STANDARD_GRAVITY_M_S2) -> np.ndarray:
     """Walk primitive: the initial velocity (m/s) that takes the LIPM from start to end in ``duration_s``."""
     tc = time_constant_s(com_height_m, gravity_m_s2)
     x0, x1 = np.asarray(position_start_rel_m, float), np.asarray(position_end_rel_m, float)
@@ -220,7 +218,7 @@ def plan_lipm_walk(step_length_m: float, step_width_m: float, step_period_s: flo
                    com_height_m: float, standing_com_height_m: float, *, dt_s: float = 0.001,
                    launch_com_ahead_m: float = 0.04, stand_s: float = 0.2, lower_s: float = 1.0,
                    shift_s: float = 1.2, stop_s: float = 1.2, hold_s: float = 0.5,
-                   double_support_s: float = 0.0, gravity_m_s2: float = GRAVITY_M_S2) -> CoMPlan:
+                   double_support_s: float = 0.0, gravity_m_s2: float = STANDARD_GRAVITY_M_S2) -> CoMPlan:
     """LIPM walking pattern: symmetric steps, instant support switches (or linear ZMP transfers), half
     steps at both ends.
 

@@ -39,14 +39,15 @@ import numpy as np
 from scipy.linalg import solve_discrete_are
 from scipy.signal import correlate
 
+from gaitlab.constants import STANDARD_GRAVITY_M_S2
 from gaitlab.errors import InputError
-from gaitlab.motion.lipm import DOUBLE, GRAVITY_M_S2, LEFT, RIGHT, CoMPlan, check_common, lower_segment
+from gaitlab.motion.lipm import DOUBLE, LEFT, RIGHT, CoMPlan, check_common, lower_segment
 from gaitlab.motion.swing import SwingPhase
 from gaitlab.motion.timeline import Timeline, samples
 
 
 def cart_table_matrices(dt_s: float, com_height_m: float,
-                        gravity_m_s2: float = GRAVITY_M_S2) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+                        gravity_m_s2: float = STANDARD_GRAVITY_M_S2) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Discrete cart–table system (A (3,3), B (3,1), C (1,3)), state (m, m/s, m/s²), jerk input."""
     a = np.array([[1.0, dt_s, dt_s**2 / 2], [0.0, 1.0, dt_s], [0.0, 0.0, 1.0]])
     b = np.array([[dt_s**3 / 6], [dt_s**2 / 2], [dt_s]])
@@ -55,7 +56,7 @@ def cart_table_matrices(dt_s: float, com_height_m: float,
 
 
 def preview_gains(dt_s: float, com_height_m: float, horizon_s: float = 1.6, q_error: float = 1.0,
-                  r_input: float = 1e-6, gravity_m_s2: float = GRAVITY_M_S2):
+                  r_input: float = 1e-6, gravity_m_s2: float = STANDARD_GRAVITY_M_S2):
     """Optimal preview gains.
 
     Returns
@@ -85,7 +86,7 @@ def preview_gains(dt_s: float, com_height_m: float, horizon_s: float = 1.6, q_er
 
 
 def preview_track(zmp_reference_m, dt_s: float, com_height_m: float, horizon_s: float = 1.6,
-                  gravity_m_s2: float = GRAVITY_M_S2, **weights) -> tuple[np.ndarray, np.ndarray]:
+                  gravity_m_s2: float = STANDARD_GRAVITY_M_S2, **weights) -> tuple[np.ndarray, np.ndarray]:
     """CoM states (N, 3) (m, m/s, m/s²) and cart–table ZMP (N,) m tracking a reference (N,) m.
 
     The CoM starts at rest over ``zmp_reference_m[0]`` (as if it had stood there forever); the
@@ -134,7 +135,7 @@ def plan_preview_walk(step_length_m: float, step_width_m: float, step_period_s: 
                       lower_s: float = 1.0, start_hold_s: float = 0.5, end_hold_s: float = 0.5,
                       zmp_heel_m: float | None = None, zmp_toe_m: float | None = None,
                       zmp_roll_fraction: float = 0.7, zmp_single_heel_m: float | None = None,
-                      stop_ramp_s: float | None = None, gravity_m_s2: float = GRAVITY_M_S2) -> CoMPlan:
+                      stop_ramp_s: float | None = None, gravity_m_s2: float = STANDARD_GRAVITY_M_S2) -> CoMPlan:
     """Preview-control walking pattern with double support, on the same kind of step plan as the LIPM.
 
     Parameters are those of :func:`gaitlab.motion.lipm.plan_lipm_walk`, plus

@@ -43,10 +43,11 @@ from gaitlab.constants import STANDARD_GRAVITY_M_S2
 from gaitlab.errors import InputError
 from gaitlab.model.body import ACTUATED_JOINTS, SIDES, BodySpec
 from gaitlab.motion.ik import ankle_from_sole, foot_pose, leg_ik, sole_from_ankle, whole_body_com_in_world
-from gaitlab.motion.lipm import CoMPlan, plan_lipm_walk, point_mass_zmp
+from gaitlab.motion.lipm import CoMPlan, plan_lipm_walk
 from gaitlab.motion.preview import plan_preview_walk
 from gaitlab.motion.rollover import DEFAULT_HEEL_STRIKE_RAD, DEFAULT_TOE_OFF_RAD, FeetPlan, plan_feet
 from gaitlab.motion.swing import DEFAULT_VERTICAL_FRACTION, swing_trajectory
+from gaitlab.motion.timeline import point_mass_zmp
 from gaitlab.motion.trial import JointTrial
 from gaitlab.runlength import run_starts
 
@@ -55,8 +56,7 @@ PATTERNS = ("lipm", "preview")
 DEFAULT_HIP_HEIGHT_M = 0.72
 #: Standing (first frame) pelvis height below full leg extension, m (knees just off straight).
 STANDING_KNEE_BEND_M = 0.005
-DEFAULT_STEP_LENGTH_M = 0.15
-DEFAULT_STEP_PERIOD_S = 0.55
+DEFAULT_STEP_LENGTH_M, DEFAULT_STEP_PERIOD_S = 0.15, 0.55  #: the planner's own defaults, m and s
 DEFAULT_SWING_APEX_M = 0.05
 #: Support point (the planners' ZMP reference / LIPM pivot) forward of the ankle centre in the
 #: foot's frame, m: about the centroid of body.py's foot-link spheres (heel −0.04, mid 0.03,

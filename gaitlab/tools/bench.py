@@ -95,7 +95,7 @@ def _profiling(profile: dict):
 
 def _breakdown_us(profile: dict) -> dict:
     """Per-step costs in µs (``BREAKDOWN_PARTS``) from a filled ``Simulator.profile``."""
-    from gaitlab.sim import PROFILE_PARTS
+    from gaitlab.profiling import PROFILE_PARTS
     steps = max(int(profile["steps"]), 1)
     parts = {k: profile[k] / steps * 1e6 for k in PROFILE_PARTS}
     parts["loop"] = profile["total"] / steps * 1e6 - sum(parts.values())
