@@ -244,7 +244,7 @@ def zmp_against_plan(plan, log: SimLog, signals: GaitSignals, path: Path | str,
     t, r = log.time_s[:n], rows(n)
     planned = plan.zmp_plan_in_world_m if planned_zmp_in_world_m is None else planned_zmp_in_world_m
     with mpl.rc_context(STYLE):
-        fig = figure(8, 7)
+        fig = figure(8, 7.4, bottom=0.85 / 7.4)  # the phase lanes' legend below the axes, clear of the bars
         axes = fig.subplots(3, 1, sharex=True, gridspec_kw={"height_ratios": [3, 3, 1.4]})
         for a, (ax, label) in enumerate(zip(axes[:2], ("x forward", "y lateral"))):
             _support_bands(ax, t, plan.support[:n])
@@ -265,12 +265,13 @@ def zmp_against_plan(plan, log: SimLog, signals: GaitSignals, path: Path | str,
                                   color=PHASE_COLORS[code], lw=0)
         for a, b, code in runs(plan.support[:n]):
             if code < 0 and np.all(np.asarray(plan.phase[a:b]).astype(str) == "double"):
-                lanes.axvspan(t[a], t[b - 1] + dt, color="none", hatch="///", ec="0.5", lw=0)
+                lanes.axvspan(t[a], t[b - 1] + dt, ymin=0.02, ymax=0.98, facecolor="none", hatch="///", ec="0.35",
+                              lw=0, zorder=3)
         lanes.set_yticks([0.75, 0.25], [SIDE_WORD[s] for s in SIDES])
         lanes.set_ylim(0, 1)
-        lanes.legend(handles=[Patch(color=PHASE_COLORS[c], label=PHASE_LABELS[c]) for c in (1, 2, 3)]
-                     + [Patch(facecolor="none", hatch="///", ec="0.5", label="plan: double support")],
-                     loc="upper left", ncols=4, fontsize="small")
+        fig.legend(handles=[Patch(color=PHASE_COLORS[c], label=PHASE_LABELS[c]) for c in (1, 2, 3)]
+                   + [Patch(facecolor="none", hatch="///", ec="0.35", label="plan: double support")],
+                   loc="lower center", ncols=4, frameon=False)
         lanes.set_xlabel("time (s)")
         return save(fig, path)
 
