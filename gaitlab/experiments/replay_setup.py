@@ -45,6 +45,10 @@ class PersonSettings:
     forces_from_person : the ground's total force from the person's CoM (else from the plan's own: consistent
         with the motion the joints are given).
     ankle_pitch_kp_nm_rad : the servo's ankle-pitch stiffness on this path (:func:`person_params`; None: the run's).
+    load_share_time_constant_s, load_share_leak_s, load_share_min_planned : the feet's measured load split tracks
+        the plan's at this time constant, its correction leaking back at the other, while both planned shares are
+        at least the third (:class:`gaitlab.sim.feedback.LoadShareFeedback`, added to the trunk feedback by
+        :func:`person_feedback`; None: not).
     """
 
     retarget: tuple = (("reference_weight_deg_per_mm", 5.0), ("reference_weight_z_deg_per_mm", 0.05),
@@ -58,6 +62,9 @@ class PersonSettings:
     cop_shift_in_double_support: bool = False
     forces_from_person: bool = False
     ankle_pitch_kp_nm_rad: float | None = 300.0
+    load_share_time_constant_s: float | None = 0.05
+    load_share_leak_s: float = 0.1
+    load_share_min_planned: float = 0.1
 
 
 #: A replay on the subject's own body (``--subject``, a trial with the pelvis's path) follows the person's trunk
@@ -83,6 +90,19 @@ def person_params(params: SimParams, person) -> SimParams:
     kp = list(params.kp_nm_rad)
     kp[LEG_JOINTS.index("ankle_pitch")] = PERSON.ankle_pitch_kp_nm_rad
     return replace(params, kp_nm_rad=tuple(kp))
+
+
+def person_feedback(feedback, person, plan, ff, params: SimParams):
+    """The servo's feedback on the person's path: ``feedback`` (the trunk's) plus the feet's load-split control
+    (:class:`gaitlab.sim.feedback.LoadShareFeedback`, :attr:`PersonSettings.load_share_time_constant_s`); other
+    runs keep ``feedback``. Docs/design.md, "What makes the landing hard"."""
+    if (person is None or plan.person_com_m is None or feedback is None or PERSON.load_share_time_constant_s is None
+            or ff.leg_force_jacobian_t is None):
+        return feedback
+    from gaitlab.sim.feedback import FeedbackSum, LoadShareFeedback
+    return FeedbackSum((feedback, LoadShareFeedback(
+        plan.load_share, ff.leg_force_jacobian_t, params.dt_s, time_constant_s=PERSON.load_share_time_constant_s,
+        leak_time_constant_s=PERSON.load_share_leak_s, min_planned_share=PERSON.load_share_min_planned)))
 
 
 def person_of(options: ReplayOptions, spec, replay):

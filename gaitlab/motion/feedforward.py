@@ -53,6 +53,9 @@ class FeedForward:
     trunk_com_in_world_m, trunk_com_velocity_in_world_m_s : (N, 3) the trunk's own CoM path, m, m/s.
     trunk_force_jacobian_t : (N, 12, 3) joint torques of the stance legs per newton pushed on the
         trunk against the ground (each leg weighted by its load share), m.
+    leg_force_jacobian_t : (N, 12, 3) per leg (its 6 rows), the joint torques that add a ground reaction of one
+        newton (world axes) at its foot's planned centre of pressure, the trunk held: ``−Jᵀ`` of that point,
+        not weighted by load (the load-share feedback, :class:`gaitlab.sim.feedback.LoadShareFeedback`), m.
     free_moment_in_world_nm : (N, 2, 3) the friction couple each foot adds about the vertical, N·m.
     frame_moment_nm : (N, 3) the moment the frame would still hold under the planned forces (world axes,
         about the trunk origin), N·m, or None when no free-flying model was given.
@@ -69,6 +72,7 @@ class FeedForward:
     trunk_com_in_world_m: np.ndarray
     trunk_com_velocity_in_world_m_s: np.ndarray
     trunk_force_jacobian_t: np.ndarray
+    leg_force_jacobian_t: np.ndarray | None = None
     free_moment_in_world_nm: np.ndarray | None = None
     frame_moment_nm: np.ndarray | None = None
 
@@ -213,17 +217,18 @@ def feedforward(plan: ReplayPlan, spec: BodySpec, model: BodyModel, *, contact: 
     # a force F on the trunk, pushed by a planted leg against the ground at its centre of pressure:
     # τ = −(∂p_cop/∂q)ᵀ F (the ankle then holds the moment the force has about it)
     jac = model.point_jacobians(configurations, tuple(f"{s}_foot" for s in SIDES), cops)
-    jacobian_t = np.zeros((n, 12, 3))
+    leg_jacobian_t = np.zeros((n, 12, 3))
     for k in range(len(SIDES)):
         leg = slice(6 * k, 6 * k + 6)
-        jacobian_t[:, leg, :] = -plan.load_share[:, k, None, None] * np.swapaxes(jac[:, k, :, leg], 1, 2)
+        leg_jacobian_t[:, leg, :] = -np.swapaxes(jac[:, k, :, leg], 1, 2)
+    jacobian_t = np.repeat(plan.load_share, 6, axis=1)[:, :, None] * leg_jacobian_t
     trunk_com = trunk + np.array(link_coms_m(spec)["trunk"])
     return FeedForward(tau_nm=model.joint_torques(generalized), qd_rad_s=np.gradient(plan.q_rad, dt, axis=0),
                        trunk_velocity_in_world_m_s=trunk_d, com_in_world_m=com, foot_force_in_world_n=forces,
                        cop_in_world_m=cops, rig_force_n=model.base_forces(generalized),
                        toe_spring_mismatch_nm=toe_torque - spring, trunk_com_in_world_m=trunk_com,
                        trunk_com_velocity_in_world_m_s=trunk_d, trunk_force_jacobian_t=jacobian_t,
-                       free_moment_in_world_nm=couple, frame_moment_nm=frame)
+                       leg_force_jacobian_t=leg_jacobian_t, free_moment_in_world_nm=couple, frame_moment_nm=frame)
 
 
 def standing_feedforward(model: BodyModel, spec: BodySpec, q_rad: np.ndarray, trunk_in_world_m: np.ndarray,

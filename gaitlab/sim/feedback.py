@@ -1,8 +1,10 @@
-"""The balance feedback the servo adds to its feed-forward: trunk-path tracking and a free biped's DCM balance.
+"""The balance feedback the servo adds to its feed-forward: trunk-path tracking, a free biped's DCM balance and the
+feet's load split.
 
 Pure NumPy: one protocol (:class:`Feedback`: ``torque_nm(k, log, row)``, the joint torques of
-step ``k`` from the state measured after the previous step, row ``row`` of a SimLog) and its two
-laws with their gains and planned paths (:class:`TrunkFeedback`, :class:`BalanceFeedback`). The
+step ``k`` from the state measured after the previous step, row ``row`` of a SimLog) and its
+laws with their gains and planned paths (:class:`TrunkFeedback`, :class:`BalanceFeedback`,
+:class:`LoadShareFeedback`; :class:`FeedbackSum` adds laws). The
 simulator (:mod:`gaitlab.sim.simulator`) calls it each step; :mod:`gaitlab.motion.feedforward`
 builds the laws' Jacobians. A new law is one class here with those two methods. Units: m, s,
 kg, rad, N, N·m.
@@ -11,7 +13,7 @@ kg, rad, N, N·m.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Protocol
 
 import numpy as np
@@ -130,6 +132,109 @@ class BalanceFeedback:
         return np.concatenate([force, moment])
 
 
+@dataclass(frozen=True)
+class LoadShareFeedback:
+    """Foot-force-difference control: in double support the measured load split tracks the plan's.
+
+    Two stance legs held in position on the ground make the split of the body's weight between them statically
+    indeterminate: millimetres of disagreement between the legs' targets and the ground set it, not the plan's
+    load share (measured on a real walk: the landing heel 0.6–0.76 BW 10 ms after it touches where the plan
+    asks 0.12–0.19). This law is Kajita et al.'s foot force difference control (2010, "Biped walking
+    stabilization based on linear inverted pendulum tracking", IROS): a correction ``u`` (N) of the difference
+    ``F_l − F_r`` of the feet's measured vertical forces, added as ``+u/2`` at the left foot's planned centre of
+    pressure and ``−u/2`` at the right's through each leg's ``−Jᵀ`` (:attr:`FeedForward.leg_force_jacobian_t`),
+
+        u̇ = (ΔF* − ΔF) / T − u / T_leak,   ΔF* = (s_l − s_r) (F_l + F_r),
+
+    with ``s`` the plan's load share and the measured total (the total is the trunk feedback's job; this law
+    only splits it). Kajita's form moves the legs' lengths by ``Δz`` (``Δż = K (ΔF* − ΔF) − Δz / T_leak``); on
+    the impedance servo a torque ``−Jᵀ f`` on a leg is the same as moving its target by ``f / k_leg`` along the
+    leg (``k_leg`` its servo's stiffness there), so ``u`` is ``k_leg Δz`` and no leg stiffness enters the
+    gains. The pair of forces has no resultant: the trunk's path is not pushed; their couple is what the frame
+    held for the wrong split. With the legs much stiffer in the contact than in the servo (a sphere's 10⁵ N/m
+    against a leg's 10⁴) a unit of ``u`` is a unit of ``ΔF``, so the split error decays as
+    ``exp(−t / T)``: :attr:`time_constant_s` is that time, chosen against the loading ramp (the plates
+    reach 0.12 BW 30 ms after a heel strike) and against the legs' own antisymmetric mode (≈ 10 Hz: a
+    time constant well above 1/(2π·10 Hz) ≈ 16 ms keeps the delayed loop damped). ``T_leak`` returns ``u``
+    to zero where the law stops acting, so what it held does not carry into the next double support.
+
+    It acts only while both feet carry more than :attr:`loaded_n` (measured): a foot in the air is not pushed.
+    ``|u|`` is bounded by the measured total (no foot is asked to pull). :meth:`check` (called at the start of
+    each run) resets the state; :attr:`correction_n` holds ``u`` of every step (N) for the run's analysis.
+
+    Attributes
+    ----------
+    load_share : (N, 2) the plan's load share [left, right], 0–1.
+    leg_force_jacobian_t : (N, 12, 3) per leg the joint torques of a unit ground reaction at its planned CoP, m.
+    dt_s : the step, s.
+    time_constant_s, leak_time_constant_s : ``T`` and ``T_leak``, s.
+    loaded_n : both feet above this measured vertical force for the law to act, N.
+    """
+
+    load_share: np.ndarray
+    leg_force_jacobian_t: np.ndarray
+    dt_s: float
+    time_constant_s: float = 0.05
+    leak_time_constant_s: float = 0.1
+    loaded_n: float = 20.0
+    max_correction_ratio: float = 3.0
+    min_planned_share: float = 0.0
+    correction_n: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    _state: dict = field(default_factory=dict, repr=False, compare=False)
+
+    def check(self, n_steps: int) -> None:
+        if np.shape(self.leg_force_jacobian_t) != (n_steps, 12, 3) or np.shape(self.load_share) != (n_steps, 2):
+            raise InputError(f"load-share feedback must cover the {n_steps} steps: leg_force_jacobian_t (N, 12, 3), "
+                             "load_share (N, 2)")
+        if not (self.time_constant_s > 0 and self.leak_time_constant_s > 0):
+            raise InputError(f"load-share feedback: time constants must be > 0 s, got {self.time_constant_s} "
+                             f"and {self.leak_time_constant_s}")
+        object.__setattr__(self, "correction_n", np.zeros(n_steps))
+        self._state.clear()
+        self._state["u"] = 0.0
+
+    def torque_nm(self, k: int, log, row: int) -> np.ndarray:
+        """The torques of ``u`` after its update from the feet's forces in ``log`` row ``row`` (class docstring)."""
+        masks = self._state.get("masks")
+        if masks is None:
+            masks = self._state["masks"] = (log.sphere_side == "l", log.sphere_side == "r")
+        forces = log.sphere_normal_force_n[row]
+        f_l, f_r = float(forces[masks[0]].sum()), float(forces[masks[1]].sum())
+        u = self._state.get("u", 0.0)
+        u -= u * self.dt_s / self.leak_time_constant_s
+        share = self.load_share[k]
+        acting = (f_l > self.loaded_n and f_r > self.loaded_n
+                  and min(share[0], share[1]) >= self.min_planned_share)
+        if acting:
+            total = f_l + f_r
+            u += ((share[0] - share[1]) * total - (f_l - f_r)) * self.dt_s / self.time_constant_s
+            limit = self.max_correction_ratio * total
+            u = min(max(u, -limit), limit)
+        self._state["u"] = u
+        if len(self.correction_n) > k:
+            self.correction_n[k] = u if acting else 0.0
+        tau = np.zeros(12)
+        if acting:
+            jac = self.leg_force_jacobian_t[k, :, 2]
+            tau[:6] = 0.5 * u * jac[:6]
+            tau[6:] = -0.5 * u * jac[6:]
+        return tau
+
+
+@dataclass(frozen=True)
+class FeedbackSum:
+    """Several feedback laws at once: their torques add (e.g. :class:`TrunkFeedback` + :class:`LoadShareFeedback`)."""
+
+    laws: tuple
+
+    def check(self, n_steps: int) -> None:
+        for law in self.laws:
+            law.check(n_steps)
+
+    def torque_nm(self, k: int, log, row: int) -> np.ndarray:
+        return sum(law.torque_nm(k, log, row) for law in self.laws)
+
+
 def dcm_gains(mass_kg: float, com_height_m: float, rate_per_s: float,
               gravity_m_s2: float = STANDARD_GRAVITY_M_S2) -> tuple[float, float]:
     """Horizontal CoM stiffness (N/m) and damping (N·s/m) of DCM tracking at ``rate_per_s`` (1/s).
@@ -166,4 +271,4 @@ def balance_state(link_mass_kg: np.ndarray, com_position_in_world_m: np.ndarray,
             trunk_quaternion_xyzw, trunk_angular_velocity_rad_s)
 
 
-__all__ = ["BalanceFeedback", "Feedback", "TrunkFeedback", "balance_state", "dcm_gains", "orientation_error_rad"]
+__all__ = ["BalanceFeedback", "Feedback", "FeedbackSum", "LoadShareFeedback", "TrunkFeedback", "balance_state", "dcm_gains", "orientation_error_rad"]
