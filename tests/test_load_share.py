@@ -14,7 +14,7 @@ import pytest
 from gaitlab.errors import InputError
 
 from gaitlab.model import preset
-from gaitlab.model.body import ACTUATED_JOINTS, SIDES
+from gaitlab.model.body import SIDES
 from gaitlab.model.contact import ContactModel
 from gaitlab.motion.feedforward import standing_feedforward
 from gaitlab.model.geometry import link_coms_m
@@ -22,19 +22,10 @@ from gaitlab.sim.feedback import FeedbackSum, LoadShareFeedback, TrunkFeedback
 from gaitlab.sim.params import SimParams
 from gaitlab.sim.simulator import Simulator
 from replays import rig_model
+from test_feedforward import _standing_posture
 
 PLANNED_LEFT = 0.7
 STEPS = 800
-
-
-def _crouch(knee_rad: float = 0.3) -> np.ndarray:
-    """(12,) a symmetric crouch: hip flexion and ankle dorsiflexion of half the knee's bend each (trunk upright)."""
-    q = np.zeros(12)
-    for side in SIDES:
-        q[ACTUATED_JOINTS.index(f"{side}_hip_pitch")] = -knee_rad / 2
-        q[ACTUATED_JOINTS.index(f"{side}_knee")] = knee_rad
-        q[ACTUATED_JOINTS.index(f"{side}_ankle_pitch")] = -knee_rad / 2
-    return q
 
 
 def _stand(urdf_dir, leak_s: float | None):
@@ -43,7 +34,7 @@ def _stand(urdf_dir, leak_s: float | None):
     (``leak_s`` its leak) or without it (None: no law)."""
     spec, params = preset("wilson"), SimParams()
     model = rig_model()
-    q0 = _crouch()
+    q0 = _standing_posture(0.3)  # a crouch, feet flat, the CoM over the feet
     with Simulator(spec, urdf_dir / "wilson_rig.urdf", rig=True, params=params) as sim:
         sim.set_posture(q0)
         trunk0 = sim.trunk_origin_in_world_m()
@@ -74,7 +65,8 @@ def test_without_the_law_the_split_is_the_geometrys(urdf_dir):
 def test_the_measured_split_follows_the_plan_and_the_laws_steady_state(urdf_dir):
     """With the law (T = 50 ms) and a 10 s leak the left foot's share reaches the planned 0.7 within 0.02 (a
     50/50 feed-forward: the law does all of it); the correction ``u`` that holds it gives the plant's gain
-    ``g = ΔF / u`` (measured ≈ 0.3: docs/design.md), and with the walk's 0.1 s leak the share settles where
+    ``g = ΔF / u``: the contact's share of the legs' compliance in series, ``k_c / (k_c + k_leg)``, near 1
+    (measured 0.88), and with the walk's 0.1 s leak the share settles where
     ``e₀ / (1 + g T_leak / T)`` of the 0.2 error is left, within 0.02."""
     left, law, total_n = _stand(urdf_dir, 10.0)
     assert abs(left - PLANNED_LEFT) < 0.02, left
@@ -84,7 +76,7 @@ def test_the_measured_split_follows_the_plan_and_the_laws_steady_state(urdf_dir)
     left_leaky, leaky, _ = _stand(urdf_dir, 0.1)
     expected = PLANNED_LEFT - (PLANNED_LEFT - 0.5) / (1 + gain * 0.1 / leaky.time_constant_s)
     print(f"plant gain {gain:.2f}; leak 0.1 s: left share {left_leaky:.3f}, expected {expected:.3f}")
-    assert 0.1 < gain <= 1.05
+    assert 0.7 < gain <= 1.05
     assert abs(left_leaky - expected) < 0.02, (left_leaky, expected)
 
 
