@@ -151,16 +151,23 @@ class LoadShareFeedback:
     the impedance servo a torque ``−Jᵀ f`` on a leg is the same as moving its target by ``f / k_leg`` along the
     leg (``k_leg`` its servo's stiffness there), so ``u`` is ``k_leg Δz`` and no leg stiffness enters the
     gains. The pair of forces has no resultant: the trunk's path is not pushed; their couple is what the frame
-    held for the wrong split. With the legs much stiffer in the contact than in the servo (a sphere's 10⁵ N/m
-    against a leg's 10⁴) a unit of ``u`` is a unit of ``ΔF``, so the split error decays as
-    ``exp(−t / T)``: :attr:`time_constant_s` is that time, chosen against the loading ramp (the plates
-    reach 0.12 BW 30 ms after a heel strike) and against the legs' own antisymmetric mode (≈ 10 Hz: a
-    time constant well above 1/(2π·10 Hz) ≈ 16 ms keeps the delayed loop damped). ``T_leak`` returns ``u``
-    to zero where the law stops acting, so what it held does not carry into the next double support.
+    held for the wrong split. A unit of ``u`` is ``g = k_c / (k_c + k_leg)`` of ``ΔF`` (the contact's share
+    of the leg's and the contact's compliance in series; a sphere's 2·10⁵ N/m against a leg's 10⁴: measured
+    0.88 on a rig-held crouch, ``tests/test_load_share.py``), so the split error decays as ``exp(−g t / T)``
+    and, with the leak, settles at ``e₀ / (1 + g T_leak / T)``. :attr:`time_constant_s` (50 ms) is set
+    against the loading ramp (the plates reach 0.12 BW 30 ms after a heel strike, 0.63 BW at 100 ms) and
+    against the legs' own antisymmetric mode (≈ 10 Hz: 1/(2π·10 Hz) ≈ 16 ms): on the development walk 30–20 ms
+    raised the peak vertical force to 2.0 BW (a forefoot slap) and ≤ 10 ms bounced the landing heel off the
+    ground. :attr:`leak_time_constant_s` (0.1 s, about a double support) returns ``u`` to zero where the law
+    stops acting, so what it held does not carry into the next double support.
 
-    It acts only while both feet carry more than :attr:`loaded_n` (measured): a foot in the air is not pushed.
-    ``|u|`` is bounded by the measured total (no foot is asked to pull). :meth:`check` (called at the start of
-    each run) resets the state; :attr:`correction_n` holds ``u`` of every step (N) for the run's analysis.
+    It acts only while both feet carry more than :attr:`loaded_n` (measured: a foot in the air is not pushed)
+    and both planned shares are at least :attr:`min_planned_share` (a foot the plan has not loaded yet or has
+    unloaded is left to the plan's timing). ``|u|`` is bounded by :attr:`max_correction_ratio` × the measured
+    total. :meth:`check` (called at the start of each run) resets the state; :attr:`correction_n` holds ``u``
+    of every step where it acts (N), for the run's analysis. It cannot soften the first 10 ms of a heel strike
+    (the heel's approach speed into a stiff sphere; no torque moves a leg a millimetre that fast: docs/design.md,
+    "The feet's load split").
 
     Attributes
     ----------
@@ -169,6 +176,8 @@ class LoadShareFeedback:
     dt_s : the step, s.
     time_constant_s, leak_time_constant_s : ``T`` and ``T_leak``, s.
     loaded_n : both feet above this measured vertical force for the law to act, N.
+    max_correction_ratio : ``|u|`` at most this times the measured total force.
+    min_planned_share : both planned shares at least this for the law to act (0: whenever both feet are loaded).
     """
 
     load_share: np.ndarray
