@@ -65,6 +65,13 @@ class PersonSettings:
     load_share_time_constant_s: float | None = 0.05
     load_share_leak_s: float = 0.1
     load_share_min_planned: float = 0.1
+    height_share: float = 0.0
+    height_lowpass_hz: float = 6.0
+    height_highpass_hz: float | None = None
+    height_max_pivot_deg: float = 20.0
+    height_capped: bool = False
+    height_heel_pivot: bool = True
+    height_before_smoothing: bool = False
 
 
 #: A replay on the subject's own body (``--subject``, a trial with the pelvis's path) follows the person's trunk
@@ -285,9 +292,20 @@ def plan_replay(replay, spec, lock, retarget: str, params: SimParams, urdf: Path
     person_ff = {}
     if plan.person_com_m is not None:
         from gaitlab.motion.retarget.person import smoothed_correction
+        def height(plan):  # the trunk's height toward the person's CoM, the legs re-solved
+            from gaitlab.motion.retarget.person import person_height
+            from gaitlab.motion.retarget.reach import ReachLimitedLegs
+            return person_height(plan, spec, ReachLimitedLegs(spec, rparams), PERSON.height_share,
+                                 PERSON.height_lowpass_hz, PERSON.height_highpass_hz,
+                                 max_pivot_rad=math.radians(PERSON.height_max_pivot_deg), capped=PERSON.height_capped,
+                                 heel_pivot=PERSON.height_heel_pivot)
+        if PERSON.height_share and PERSON.height_before_smoothing:
+            plan = height(plan)
         if PERSON.correction_lowpass_hz is not None:  # the joints move as the feed-forward says
             plan = smoothed_correction(plan, spec, PERSON.correction_lowpass_hz, PERSON.replant_hz,
                                        PERSON.replant_highest_sole_share)
+        if PERSON.height_share and not PERSON.height_before_smoothing:
+            plan = height(plan)
         reaction = ReactionModel(PERSON.pivot_height_m, cop_from_dynamics=PERSON.cop_from_dynamics,
                                  shift_in_double_support=PERSON.cop_shift_in_double_support)
         person_ff = dict(person_com_m=plan.person_com_m if PERSON.forces_from_person else None,
