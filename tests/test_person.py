@@ -260,3 +260,55 @@ def test_the_persons_path_softens_only_the_ankle_pitch_servo():
         [k for i, k in enumerate(params.kp_nm_rad) if i != ankle]
     assert softened.kd_nm_s_rad == params.kd_nm_s_rad
     assert person_params(SimParams(servo="motor"), object()).kp_nm_rad == params.kp_nm_rad
+
+
+def test_the_trunk_height_follows_the_persons_com_and_the_feet_stay_or_pivot_to_reach():
+    """:func:`person_height`: the trunk moves by the share of the person's CoM height less the plan's (mean removed);
+    each foot stays where it was, or (a stance leg beyond reach) pitches about its sole's end, which stays put;
+    no stance leg then reaches beyond the soft band."""
+    from replays import plan_of
+
+    from gaitlab.model.body import SIDES
+    from gaitlab.model.geometry import sphere_sites
+    from gaitlab.model.ik import leg_link_frames, whole_body_com_in_world
+    from gaitlab.motion.retarget.person import person_height
+    from gaitlab.motion.retarget.reach import ReachLimitedLegs
+    plan = plan_of("synthetic")
+    n = len(plan.time_s)
+    eye = np.broadcast_to(np.eye(3), (n, 3, 3))
+    com = whole_body_com_in_world(SPEC, plan.q_rad, plan.trunk_position_in_world_m, eye, plan.toe_rad)
+    lift = 0.09 * np.sin(2 * np.pi * 1.8 * plan.time_s)  # 90 mm: beyond the crouched stance legs' reach (62 mm)
+    person = com + np.column_stack([0 * lift, 0 * lift, lift])
+    reach = ReachLimitedLegs(SPEC, PARAMS)
+    pivoted = 0.0
+    for share in (0.5, 1.0):
+        out = person_height(replace(plan, person_com_m=person), SPEC, reach, share, 12.0)
+        moved = out.trunk_position_in_world_m - plan.trunk_position_in_world_m
+        inner = slice(300, n - 300)  # away from the filter's ends
+        np.testing.assert_allclose(moved[:, :2], 0.0, atol=1e-12)
+        assert np.abs(moved[inner, 2] - share * (lift - lift.mean())[inner]).max() < 1e-3
+        pivot = out.report["person_height"]["foot_pivot_max_deg"]
+        print(f"share {share}: trunk moved {1000 * np.std(moved[:, 2]):.1f} mm RMS, foot pivots at most "
+              f"{np.round(pivot, 2)} deg")
+        for k, side in enumerate(SIDES):
+            before, _ = leg_link_frames(SPEC, side, plan.q_rad[:, 6 * k:6 * k + 6], plan.trunk_position_in_world_m,
+                                        eye, plan.toe_rad[:, k])
+            after, rotations = leg_link_frames(SPEC, side, out.q_rad[:, 6 * k:6 * k + 6], out.trunk_position_in_world_m,
+                                               eye, out.toe_rad[:, k])
+            distance = np.linalg.norm(after[:, 5] - out.trunk_position_in_world_m
+                                      - [0.0, SPEC.hip_y_m(side), 0.0], axis=1)
+            stance = plan.stance[:, k]
+            assert distance[stance].max() <= reach.limit + 1e-9
+            kept = np.linalg.norm(after[:, 5] - before[:, 5], axis=1) < 1e-6
+            # where a foot moved, one of its sole's spheres stayed on its spot (the pivot) and the ankle rose
+            sites = sphere_sites(SPEC, side)
+            spots = lambda p, r: np.stack([p[:, 6 if s.on_toe else 5] + np.einsum(  # noqa: E731
+                "nij,j->ni", r[:, 6 if s.on_toe else 5], np.asarray(s.offset_m)) for s in sites], axis=1)
+            _, rot_before = leg_link_frames(SPEC, side, plan.q_rad[:, 6 * k:6 * k + 6],
+                                            plan.trunk_position_in_world_m, eye, plan.toe_rad[:, k])
+            still = np.linalg.norm(spots(after, rotations) - spots(before, rot_before), axis=2).min(axis=1)
+            # (within 3 mm: where the pivot hands over from the heel to the sole's front, the low-passed pitch is not 0)
+            assert np.all(kept[stance] | (still[stance] < 3e-3))
+            assert np.all(after[stance & ~kept, 5, 2] >= before[stance & ~kept, 5, 2] - 1e-4)
+        pivoted = max(pivoted, max(pivot))
+    assert pivoted > 1.0  # the case pivots a foot

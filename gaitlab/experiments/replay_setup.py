@@ -45,6 +45,11 @@ class PersonSettings:
     forces_from_person : the ground's total force from the person's CoM (else from the plan's own: consistent
         with the motion the joints are given).
     ankle_pitch_kp_nm_rad : the servo's ankle-pitch stiffness on this path (:func:`person_params`; None: the run's).
+    height_share, height_lowpass_hz : the trunk's height moved by that share of the person's CoM height less the
+        plan's (low-passed at that), the legs re-solved, before the smoothing
+        (:func:`gaitlab.motion.retarget.person.person_height`; 0: not). Opt-in: on the development walk 0.5 with
+        ``replant_hz`` 4 gives hip flexion peak 1.60 / 1.85× (main 1.80 / 2.21) and fore-aft r 0.85 / 0.91, but the
+        left CoP progression 42 mm (main 33; docs/design.md, "The subject's own walk").
     load_share_time_constant_s, load_share_leak_s, load_share_min_planned : the feet's measured load split tracks
         the plan's at this time constant, its correction leaking back at the other, while both planned shares are
         at least the third (:class:`gaitlab.sim.feedback.LoadShareFeedback`, added to the trunk feedback by
@@ -66,12 +71,7 @@ class PersonSettings:
     load_share_leak_s: float = 0.1
     load_share_min_planned: float = 0.1
     height_share: float = 0.0
-    height_lowpass_hz: float = 6.0
-    height_highpass_hz: float | None = None
-    height_max_pivot_deg: float = 20.0
-    height_capped: bool = False
-    height_heel_pivot: bool = True
-    height_before_smoothing: bool = False
+    height_lowpass_hz: float = 12.0
 
 
 #: A replay on the subject's own body (``--subject``, a trial with the pelvis's path) follows the person's trunk
@@ -292,20 +292,14 @@ def plan_replay(replay, spec, lock, retarget: str, params: SimParams, urdf: Path
     person_ff = {}
     if plan.person_com_m is not None:
         from gaitlab.motion.retarget.person import smoothed_correction
-        def height(plan):  # the trunk's height toward the person's CoM, the legs re-solved
+        if PERSON.height_share:  # the trunk's height toward the person's CoM, the legs re-solved (then smoothed)
             from gaitlab.motion.retarget.person import person_height
             from gaitlab.motion.retarget.reach import ReachLimitedLegs
-            return person_height(plan, spec, ReachLimitedLegs(spec, rparams), PERSON.height_share,
-                                 PERSON.height_lowpass_hz, PERSON.height_highpass_hz,
-                                 max_pivot_rad=math.radians(PERSON.height_max_pivot_deg), capped=PERSON.height_capped,
-                                 heel_pivot=PERSON.height_heel_pivot)
-        if PERSON.height_share and PERSON.height_before_smoothing:
-            plan = height(plan)
+            plan = person_height(plan, spec, ReachLimitedLegs(spec, rparams), PERSON.height_share,
+                                 PERSON.height_lowpass_hz)
         if PERSON.correction_lowpass_hz is not None:  # the joints move as the feed-forward says
             plan = smoothed_correction(plan, spec, PERSON.correction_lowpass_hz, PERSON.replant_hz,
                                        PERSON.replant_highest_sole_share)
-        if PERSON.height_share and not PERSON.height_before_smoothing:
-            plan = height(plan)
         reaction = ReactionModel(PERSON.pivot_height_m, cop_from_dynamics=PERSON.cop_from_dynamics,
                                  shift_in_double_support=PERSON.cop_shift_in_double_support)
         person_ff = dict(person_com_m=plan.person_com_m if PERSON.forces_from_person else None,

@@ -203,19 +203,22 @@ def smoothed_correction(plan, spec: BodySpec, lowpass_hz: float, replant_hz: flo
     return replace(smooth, trunk_position_in_world_m=trunk)
 
 
-def person_height(plan, spec: BodySpec, reach, share: float, lowpass_hz: float, highpass_hz: float | None = None,
-                  max_pivot_rad: float = 0.35, capped: bool = False,
-                  heel_pivot: bool = True):
+def person_height(plan, spec: BodySpec, reach, share: float, lowpass_hz: float, max_pivot_rad: float = 0.35):
     """``plan`` with its trunk's height moved by ``share`` of the person's CoM height less the plan's (mean removed,
-    low-passed at ``lowpass_hz``) and every leg re-solved to keep its foot where ``plan`` has it, a stance leg that
-    would then reach beyond ``reach.limit − reach.soft`` pitching its foot about the sole's end (the front sphere when
-    the hip is ahead of the ankle: an earlier heel rise; else the heel's) just enough to reach, Hz, m.
+    low-passed at ``lowpass_hz``) and every leg re-solved to keep its foot where ``plan`` has it; a stance leg that
+    would then reach beyond ``reach.limit − reach.soft`` pitches its foot about the sole's end (its front sphere when
+    the hip is ahead of the ankle: an earlier heel rise; else its heel) by the least angle that reaches (at most
+    ``max_pivot_rad``), low-passed alike. Hz, m, rad.
 
-    Why: the plan's vertical force ``M (g + z̈)`` follows the plates only as well as its CoM height follows the
-    person's; on the development walk the plan's CoM dips 20 mm deeper than the person's in double support, where the
-    trailing leg is straight on a foot whose ankle sits 10 mm lower than the person's at push-off (the person's shoe
-    rolls about its tip; Wilson's foot bends at the toe joint). ``reach`` is the trunk solve's
-    :class:`gaitlab.motion.retarget.reach.ReachLimitedLegs` (its soft saturation catches what the pivot leaves).
+    Why: the planned vertical force ``M (g + z̈)`` follows the plates only as well as the plan's CoM height follows
+    the person's. The person's CoM height is out of Wilson's reach where the person's ankle stands higher than
+    Wilson's foot puts it (the shoe: on the development walk 7 mm flat, 24–27 mm after a heel strike, 6–10 mm at
+    push-off): the plan's CoM dips 20 mm deeper than the person's in double support, where the trailing leg is
+    straight. The foot's pitch gives the legs that reach. Applied before :func:`smoothed_correction`, which then
+    low-passes this change of the joints with the retarget's (applied after it, the IK's fast change reaches the
+    joints: hip flexion peaks 3–5× in the simulation). ``reach``: the trunk solve's
+    :class:`gaitlab.motion.retarget.reach.ReachLimitedLegs` (its soft saturation takes what the pivot leaves).
+    docs/design.md, "The subject's own walk".
     """
     from scipy.signal import butter, sosfiltfilt
 
@@ -223,24 +226,13 @@ def person_height(plan, spec: BodySpec, reach, share: float, lowpass_hz: float, 
 
     n = len(plan.time_s)
     sos = butter(2, lowpass_hz, fs=1.0 / plan.dt_s, output="sos")
+    padlen = min(n - 1, int(3.0 / (lowpass_hz * plan.dt_s)))
     eye = np.broadcast_to(np.eye(3), (n, 3, 3))
     trunk = plan.trunk_position_in_world_m
     diff = np.asarray(plan.person_com_m)[:, 2] - whole_body_com_in_world(spec, plan.q_rad, trunk, eye, plan.toe_rad)[:, 2]
-    dz = share * sosfiltfilt(sos, diff - diff.mean(), padlen=min(n - 1, int(3.0 / (lowpass_hz * plan.dt_s))))
-    if highpass_hz is not None:  # the person's oscillation, not its drift
-        hp = butter(2, highpass_hz, btype="highpass", fs=1.0 / plan.dt_s, output="sos")
-        dz = sosfiltfilt(hp, dz, padlen=min(n - 1, int(3.0 / (highpass_hz * plan.dt_s))))
-    q, target = plan.q_rad.copy(), reach.limit - reach.soft
-    if capped:  # no higher than the stance legs reach with their feet where they are (nor lower than the plan)
-        highest = np.full(n, np.inf)
-        for k, side in enumerate(SIDES):
-            ankle = leg_link_frames(spec, side, plan.q_rad[:, 6 * k:6 * k + 6], trunk, eye)[0][:, 5]
-            across = ankle[:, :2] - trunk[:, :2] - np.array([0.0, spec.hip_y_m(side)])
-            top = ankle[:, 2] + np.sqrt(np.maximum(target ** 2 - np.sum(across ** 2, axis=1), 0.0)) - trunk[:, 2]
-            highest = np.where(plan.stance[:, k], np.minimum(highest, top), highest)
-        dz = np.minimum(dz, np.maximum(highest, 0.0))
-        dz = sosfiltfilt(sos, dz, padlen=min(n - 1, int(3.0 / (lowpass_hz * plan.dt_s))))
+    dz = share * sosfiltfilt(sos, diff - diff.mean(), padlen=padlen)
     new_trunk = trunk + np.column_stack([0 * dz, 0 * dz, dz])
+    q, target = plan.q_rad.copy(), reach.limit - reach.soft
     pivots = np.zeros((n, 2))
     for k, side in enumerate(SIDES):
         positions, rotations = leg_link_frames(spec, side, plan.q_rad[:, 6 * k:6 * k + 6], trunk, eye, plan.toe_rad[:, k])
@@ -249,14 +241,13 @@ def person_height(plan, spec: BodySpec, reach, share: float, lowpass_hz: float, 
         heading = plan.heading_rad[:, k]
         forward = np.column_stack([np.cos(heading), np.sin(heading), 0 * heading])
         lateral = np.column_stack([-np.sin(heading), np.cos(heading), 0 * heading])
-        soles = np.stack([positions[:, LEG_LINKS.index("toe_link" if s.on_toe else "foot")]
-                          + rotate(rotations[:, LEG_LINKS.index("toe_link" if s.on_toe else "foot")],
-                                   np.asarray(s.offset_m, float)) - np.array([0.0, 0.0, s.radius_m])
-                          for s in sphere_sites(spec, side)], axis=1)  # (N, S, 3)
+        links = [LEG_LINKS.index("toe_link" if site.on_toe else "foot") for site in sphere_sites(spec, side)]
+        soles = np.stack([positions[:, i] + rotate(rotations[:, i], np.asarray(site.offset_m, float))
+                          - np.array([0.0, 0.0, site.radius_m]) for i, site in zip(links, sphere_sites(spec, side))],
+                         axis=1)  # (N, spheres, 3) each sphere's bottom
         along = np.einsum("nsj,nj->ns", soles, forward)
         ahead = np.einsum("nj,nj->n", hip - ankle, forward) > 0
-        end = np.where(ahead, along.argmax(axis=1), along.argmin(axis=1))
-        pivot = soles[np.arange(n), end]
+        pivot = soles[np.arange(n), np.where(ahead, along.argmax(axis=1), along.argmin(axis=1))]
         sign = np.where(ahead, 1.0, -1.0)  # + about the lateral axis lowers what is ahead: the heel rises
 
         def turned(angle):
@@ -264,21 +255,19 @@ def person_height(plan, spec: BodySpec, reach, share: float, lowpass_hz: float, 
             return pivot + np.einsum("nij,nj->ni", r, ankle - pivot), r
 
         lo, hi = np.zeros(n), np.full(n, max_pivot_rad)
-        for _ in range(30):  # the smallest pitch that brings the ankle within reach (bisection, vectorised)
+        for _ in range(30):  # the least pitch that brings the ankle within reach (bisection, vectorised)
             mid = 0.5 * (lo + hi)
             far = np.linalg.norm(turned(mid)[0] - hip, axis=1) > target
             lo, hi = np.where(far, mid, lo), np.where(far, hi, mid)
-        need = np.where((np.linalg.norm(ankle - hip, axis=1) > target) & plan.stance[:, k] & (ahead | heel_pivot), hi, 0.0)
-        need = sosfiltfilt(sos, need, padlen=min(n - 1, int(3.0 / (lowpass_hz * plan.dt_s))))
-        moved, r = turned(np.maximum(need, 0.0))
+        need = np.where((np.linalg.norm(ankle - hip, axis=1) > target) & plan.stance[:, k], hi, 0.0)
+        pivots[:, k] = np.maximum(sosfiltfilt(sos, need, padlen=padlen), 0.0)
+        moved, r = turned(pivots[:, k])
         q[:, 6 * k:6 * k + 6] = reach.ik(side, moved - new_trunk, np.einsum("nij,njk->nik", r, rotation))[0]
-        pivots[:, k] = np.maximum(need, 0.0)
-    report = {**plan.report, "person_height": {"share": share, "trunk_moved_rms_m": float(np.std(dz)),
-                                               "foot_pivot_max_deg": np.degrees(pivots.max(axis=0)).tolist(),
-                                               "foot_pivot_max_at_s": plan.time_s[pivots.argmax(axis=0)].tolist(),
-                                               "foot_pivot_rms_in_stance_deg": [
-                                                   float(np.degrees(np.sqrt(np.mean(pivots[plan.stance[:, k], k] ** 2))))
-                                                   for k in range(2)]}}
+    report = {**plan.report, "person_height": {
+        "share": share, "trunk_moved_rms_m": float(np.std(dz)),
+        "foot_pivot_max_deg": np.degrees(pivots.max(axis=0)).tolist(),
+        "foot_pivot_rms_in_stance_deg": [float(np.degrees(np.sqrt(np.mean(pivots[plan.stance[:, k], k] ** 2))))
+                                         for k in range(2)]}}
     return replace(plan, q_rad=q, trunk_position_in_world_m=new_trunk, report=report)
 
 
