@@ -107,6 +107,24 @@ def person_of(options: ReplayOptions, spec, replay):
     return with_trunk_com(spec, person.trunk_com_m), person
 
 
+#: A run that carries the pelvis's path plans its trunk's height on the person's vertical CoM acceleration
+#: (docs/design.md, "Running"); False: the smooth default path (acceleration 0 in stance, −g in flight).
+RUN_VERTICAL_FROM_PERSON = True
+
+
+def run_vertical_of(replay, spec, dt_s: float):
+    """(N,) the person's vertical CoM acceleration for a run's trunk solve, or None (a walk, no pelvis path, or
+    :data:`RUN_VERTICAL_FROM_PERSON` off): :func:`gaitlab.motion.retarget.person.run_vertical_acceleration_m_s2`."""
+    pelvis = replay.meta.pelvis_path
+    if not RUN_VERTICAL_FROM_PERSON or pelvis is None or len(pelvis.position_m) != len(replay.time_s):
+        return None
+    from gaitlab.motion.retarget.stance import RUNNING, source_timing
+    if source_timing(replay, spec, dt_s).activity != RUNNING:
+        return None
+    from gaitlab.motion.retarget.person import run_vertical_acceleration_m_s2
+    return run_vertical_acceleration_m_s2(pelvis, dt_s)
+
+
 def load_replay_trial(options: ReplayOptions, dt_s: float, spec=None):
     """The trial of ``options`` and its replay resampled at ``dt_s``: ``(trial, replay)``.
 
@@ -248,13 +266,15 @@ def plan_replay(replay, spec, lock, retarget: str, params: SimParams, urdf: Path
     sagittal = bool(lock) and set(lock) == set(SAGITTAL_LOCK)
     person = None if lock else person
     rparams = RetargetParams(contact=params.contact, **(dict(PERSON.retarget) if person is not None else {}))
+    run_vertical = run_vertical_of(replay, spec, params.dt_s) if retarget == "stance" and person is None else None
     if retarget == "stance":
         plan = retarget_trial(replay, spec, model.body_mass_kg,
                               lambda q, toe, trunk: planned_com(model, q, toe, trunk), params=rparams,
                               sagittal=sagittal,
                               spin_fn=(lambda q, toe, trunk: planned_spin(free, q, toe, trunk, params.dt_s))
                               if rparams.balance_spin else None,
-                              com_target_m=None if person is None else person.com_m(spec, replay.angles_rad))
+                              com_target_m=None if person is None else person.com_m(spec, replay.angles_rad),
+                              com_vertical_acceleration_m_s2=run_vertical)
     else:
         plan = source_plan(replay, spec, params=rparams)
     locked = [f"{s}_{j}" for s in ("l", "r") for j in lock]

@@ -203,6 +203,29 @@ def smoothed_correction(plan, spec: BodySpec, lowpass_hz: float, replant_hz: flo
     return replace(smooth, trunk_position_in_world_m=trunk)
 
 
+#: A run's vertical plan follows the person's pelvis height low-passed at this, Hz
+#: (:func:`run_vertical_acceleration_m_s2`).
+RUN_HEIGHT_LOWPASS_HZ = 8.0
+
+
+def run_vertical_acceleration_m_s2(pelvis: PelvisPath, dt_s: float,
+                                   cutoff_hz: float = RUN_HEIGHT_LOWPASS_HZ) -> np.ndarray:
+    """(N,) a runner's vertical CoM acceleration from the pelvis's height (its origin, uniformly sampled at ``dt_s``),
+    low-passed at ``cutoff_hz``, m/s².
+
+    Running's vertical ground force is ``M (g + z̈_CoM)``; the pelvis carries most of the body's mass and its
+    height moves with the CoM's within millimetres (the legs swing fore and aft, not up): on the development run
+    (treadmill, 2 m/s) ``M (g + z̈_pelvis)`` at 8 Hz follows the plates' total vertical force at r 0.974, peak
+    2.39 BW against the plates' 2.25, 0.20 BW RMS. The trunk's smooth default path (acceleration 0 in stance)
+    plans 1.23 BW and leaves the rig holding the flights (docs/design.md, "Running").
+    """
+    from scipy.signal import butter, sosfiltfilt
+    height = np.asarray(pelvis.position_m, float)[:, 2]
+    sos = butter(2, cutoff_hz, fs=1.0 / dt_s, output="sos")
+    smooth = sosfiltfilt(sos, height, padlen=min(len(height) - 1, int(3.0 / (cutoff_hz * dt_s))))
+    return np.gradient(np.gradient(smooth, dt_s), dt_s)
+
+
 def belt_speed_m_s(stance: np.ndarray, ankle_in_world_m: dict, dt_s: float, walking_speed_m_s: float) -> float:
     """A treadmill's belt speed from the source's stance feet in the lab (0 overground), m/s.
 
@@ -224,5 +247,5 @@ def belt_speed_m_s(stance: np.ndarray, ankle_in_world_m: dict, dt_s: float, walk
     return -feet if -feet > TREADMILL_SHARE * abs(walking_speed_m_s) else 0.0
 
 
-__all__ = ["PIN_SIGMA_S", "PersonTrunk", "TREADMILL_SHARE", "belt_speed_m_s", "person_trunk", "smoothed_correction",
-           "sole_depth_m", "with_trunk_com"]
+__all__ = ["PIN_SIGMA_S", "PersonTrunk", "RUN_HEIGHT_LOWPASS_HZ", "TREADMILL_SHARE", "belt_speed_m_s", "person_trunk",
+           "run_vertical_acceleration_m_s2", "smoothed_correction", "sole_depth_m", "with_trunk_com"]

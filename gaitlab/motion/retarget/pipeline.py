@@ -95,7 +95,8 @@ def _check_trial(trial: JointTrial) -> float:
 
 def retarget(trial: JointTrial, spec: BodySpec, body_mass_kg: float, com_fn, *,
              params: RetargetParams = RetargetParams(), sagittal: bool = False, spin_fn=None,
-             com_target_m: np.ndarray | None = None) -> ReplayPlan:
+             com_target_m: np.ndarray | None = None,
+             com_vertical_acceleration_m_s2: np.ndarray | None = None) -> ReplayPlan:
     """Retarget a uniformly sampled trial onto Wilson on the rig (module docstring).
 
     Parameters
@@ -115,6 +116,9 @@ def retarget(trial: JointTrial, spec: BodySpec, body_mass_kg: float, com_fn, *,
         walking frame), or None: with it the trunk solve starts where it puts the body's CoM and keeps it
         there (``params.reference_weight_deg_per_mm``), so the planted feet take the smallest correction; a
         treadmill's belt (:func:`gaitlab.motion.retarget.person.belt_speed_m_s`) is added to it.
+    com_vertical_acceleration_m_s2 : (N,) the person's CoM's vertical acceleration (a run's,
+        :func:`gaitlab.motion.retarget.person.run_vertical_acceleration_m_s2`), or None: with it the trunk's vertical
+        acceleration rows aim the body's CoM at it (−g in a flight phase), the limbs' share taken out.
 
     Returns
     -------
@@ -184,10 +188,15 @@ def retarget(trial: JointTrial, spec: BodySpec, body_mass_kg: float, com_fn, *,
         balance = BalanceTerms(com_offset_m=com_offset,
                                com_offset_dd_m_s2=np.gradient(np.gradient(com_offset, dt_s, axis=0), dt_s, axis=0),
                                omega2_1_s2=(g + com_z_dd) / com_z, cop_offset_m=cop_offset, share=share, spin_m_s2=spin)
+        vertical = None
+        if com_vertical_acceleration_m_s2 is not None:  # the CoM's, less what the limbs' motion gives it
+            aim = np.where(flight, -g, np.asarray(com_vertical_acceleration_m_s2, float))
+            vertical = aim - _lowpass(balance.com_offset_dd_m_s2[:, 2], LOAD_LOWPASS_HZ, dt_s)
         targets = TrunkTargets(q_ref, {s: offset_world[s] + np.array([0.0, 0.0, h]) for s in SIDES}, rotation_stance,
                                balance, reference,
                                None if params.leg_weight_by_load == 0 else
-                               (1.0 - params.leg_weight_by_load) + params.leg_weight_by_load * share)
+                               (1.0 - params.leg_weight_by_load) + params.leg_weight_by_load * share,
+                               vertical)
         path = trunk_solver.solve(targets, path)  # warm: from the last pass's path
         trunk, footholds = path.trunk_in_world_m, path.footholds
         # planned feet relative to the trunk

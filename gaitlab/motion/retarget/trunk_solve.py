@@ -8,7 +8,8 @@ first one, the anchor, is held). Residuals, each row weighted to radians of join
   (:class:`gaitlab.motion.retarget.reach.ReachLimitedLegs`), and ``reach_weight_rad_per_m``
   times how far a saturated leg falls short of its ankle;
 - **smoothness**: ``λ (ẍ_i − target)`` with λ the acceleration weight (rad per m/s²) and the
-  target 0, or −g on z in a flight phase (second differences); optionally the jerk (third);
+  target 0, or −g on z in a flight phase (a run's vertical: its own target), second differences;
+  optionally the jerk (third);
 - **balance** (x, y; x only in the sagittal retarget): the unbalanced horizontal CoM
   acceleration ``c̈ − ω² (c − p)`` (+ the limbs' spin, :class:`BalanceTerms`) with ``c = x +
   com_offset`` (from the last pass), ``p = Σ share (foothold + cop_offset)`` the planned centre
@@ -112,6 +113,8 @@ class TrunkTargets:
     trunk_reference_m : (N, 3) the person's own trunk path (the hip centres' midpoint), or None: rows
         ``reference_weight_deg_per_mm`` × (trunk − reference) keep the trunk on it.
     leg_row_weight : (N, 2) per-sample weights of each stance leg's joint-angle rows [left, right], or None (1).
+    vertical_acceleration_m_s2 : (N,) the trunk's vertical acceleration target, m/s², or None: 0, or −g in a
+        flight phase (a run's: the person's CoM acceleration less the limbs', :mod:`gaitlab.motion.retarget.run_height`).
     """
 
     q_ref_rad: np.ndarray
@@ -120,6 +123,7 @@ class TrunkTargets:
     balance: BalanceTerms | None = None
     trunk_reference_m: np.ndarray | None = None
     leg_row_weight: np.ndarray | None = None
+    vertical_acceleration_m_s2: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -299,6 +303,8 @@ class TrunkSolver:
         if len(centers):
             for axis in range(3):
                 target = np.where(self.timing.flight[centers], -p.gravity_m_s2, 0.0) if axis == 2 else 0.0 * centers
+                if axis == 2 and targets.vertical_acceleration_m_s2 is not None:
+                    target = np.asarray(targets.vertical_acceleration_m_s2, float)[centers]
                 r = np.arange(len(centers))
                 stencil = centers[:, None] + np.arange(-1, 2)
                 cols, held_values = trunk_columns(stencil, axis)
