@@ -110,9 +110,11 @@ def person_of(options: ReplayOptions, spec, replay):
 #: A run that carries the pelvis's path plans its trunk's height on the person's vertical CoM acceleration
 #: (docs/design.md, "Running"); False: the smooth default path (acceleration 0 in stance, −g in flight).
 RUN_VERTICAL_FROM_PERSON = True
+#: ... with these :class:`~gaitlab.motion.retarget.plan.RetargetParams` fields.
+RUN_RETARGET: tuple = (("flat_below_deg", 5.0),)
 
 
-def run_vertical_of(replay, spec, dt_s: float):
+def run_vertical_of(replay, spec, dt_s: float, gravity_m_s2: float = 9.81):
     """(N,) the person's vertical CoM acceleration for a run's trunk solve, or None (a walk, no pelvis path, or
     :data:`RUN_VERTICAL_FROM_PERSON` off): :func:`gaitlab.motion.retarget.person.run_vertical_acceleration_m_s2`."""
     pelvis = replay.meta.pelvis_path
@@ -122,7 +124,7 @@ def run_vertical_of(replay, spec, dt_s: float):
     if source_timing(replay, spec, dt_s).activity != RUNNING:
         return None
     from gaitlab.motion.retarget.person import run_vertical_acceleration_m_s2
-    return run_vertical_acceleration_m_s2(pelvis, dt_s)
+    return run_vertical_acceleration_m_s2(pelvis, dt_s, gravity_m_s2=gravity_m_s2)
 
 
 def load_replay_trial(options: ReplayOptions, dt_s: float, spec=None):
@@ -265,8 +267,9 @@ def plan_replay(replay, spec, lock, retarget: str, params: SimParams, urdf: Path
     free = BodyModel(urdf_for(spec, rig=False), rig=False)  # the frame's share: what a free trunk would lack
     sagittal = bool(lock) and set(lock) == set(SAGITTAL_LOCK)
     person = None if lock else person
-    rparams = RetargetParams(contact=params.contact, **(dict(PERSON.retarget) if person is not None else {}))
-    run_vertical = run_vertical_of(replay, spec, params.dt_s) if retarget == "stance" and person is None else None
+    run_vertical = run_vertical_of(replay, spec, params.dt_s, params.gravity_m_s2) if retarget == "stance" and person is None else None
+    rparams = RetargetParams(contact=params.contact, **(dict(PERSON.retarget) if person is not None else
+                                                        dict(RUN_RETARGET) if run_vertical is not None else {}))
     if retarget == "stance":
         plan = retarget_trial(replay, spec, model.body_mass_kg,
                               lambda q, toe, trunk: planned_com(model, q, toe, trunk), params=rparams,

@@ -209,9 +209,9 @@ RUN_HEIGHT_LOWPASS_HZ = 8.0
 
 
 def run_vertical_acceleration_m_s2(pelvis: PelvisPath, dt_s: float,
-                                   cutoff_hz: float = RUN_HEIGHT_LOWPASS_HZ) -> np.ndarray:
+                                   cutoff_hz: float = RUN_HEIGHT_LOWPASS_HZ, gravity_m_s2: float = 9.81) -> np.ndarray:
     """(N,) a runner's vertical CoM acceleration from the pelvis's height (its origin, uniformly sampled at ``dt_s``),
-    low-passed at ``cutoff_hz``, m/s².
+    low-passed at ``cutoff_hz``, m/s², never below ``−gravity_m_s2``.
 
     Running's vertical ground force is ``M (g + z̈_CoM)``; the pelvis carries most of the body's mass and its
     height moves with the CoM's within millimetres (the legs swing fore and aft, not up): on the development run
@@ -223,7 +223,8 @@ def run_vertical_acceleration_m_s2(pelvis: PelvisPath, dt_s: float,
     height = np.asarray(pelvis.position_m, float)[:, 2]
     sos = butter(2, cutoff_hz, fs=1.0 / dt_s, output="sos")
     smooth = sosfiltfilt(sos, height, padlen=min(len(height) - 1, int(3.0 / (cutoff_hz * dt_s))))
-    return np.gradient(np.gradient(smooth, dt_s), dt_s)
+    # the ground pushes, never pulls: the CoM falls no faster than g (the pelvis's own tilt and bounce dip below)
+    return np.maximum(np.gradient(np.gradient(smooth, dt_s), dt_s), -gravity_m_s2)
 
 
 def belt_speed_m_s(stance: np.ndarray, ankle_in_world_m: dict, dt_s: float, walking_speed_m_s: float) -> float:
