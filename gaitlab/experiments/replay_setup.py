@@ -108,23 +108,10 @@ def person_of(options: ReplayOptions, spec, replay):
 
 
 #: A run that carries the pelvis's path plans its trunk's height on the person's vertical CoM acceleration
-#: (docs/design.md, "Running"); False: the smooth default path (acceleration 0 in stance, −g in flight).
+#: (:func:`gaitlab.motion.retarget.person.run_vertical_of`, docs/design.md "Running"); False: the smooth default
+#: path (acceleration 0 in stance, −g in flight). ... with these :class:`RetargetParams` fields.
 RUN_VERTICAL_FROM_PERSON = True
-#: ... with these :class:`~gaitlab.motion.retarget.plan.RetargetParams` fields.
 RUN_RETARGET: tuple = (("flat_below_deg", 5.0),)
-
-
-def run_vertical_of(replay, spec, dt_s: float, gravity_m_s2: float = 9.81):
-    """(N,) the person's vertical CoM acceleration for a run's trunk solve, or None (a walk, no pelvis path, or
-    :data:`RUN_VERTICAL_FROM_PERSON` off): :func:`gaitlab.motion.retarget.person.run_vertical_acceleration_m_s2`."""
-    pelvis = replay.meta.pelvis_path
-    if not RUN_VERTICAL_FROM_PERSON or pelvis is None or len(pelvis.position_m) != len(replay.time_s):
-        return None
-    from gaitlab.motion.retarget.stance import RUNNING, source_timing
-    if source_timing(replay, spec, dt_s).activity != RUNNING:
-        return None
-    from gaitlab.motion.retarget.person import run_vertical_acceleration_m_s2
-    return run_vertical_acceleration_m_s2(pelvis, dt_s, gravity_m_s2=gravity_m_s2)
 
 
 def load_replay_trial(options: ReplayOptions, dt_s: float, spec=None):
@@ -267,7 +254,9 @@ def plan_replay(replay, spec, lock, retarget: str, params: SimParams, urdf: Path
     free = BodyModel(urdf_for(spec, rig=False), rig=False)  # the frame's share: what a free trunk would lack
     sagittal = bool(lock) and set(lock) == set(SAGITTAL_LOCK)
     person = None if lock else person
-    run_vertical = run_vertical_of(replay, spec, params.dt_s, params.gravity_m_s2) if retarget == "stance" and person is None else None
+    from gaitlab.motion.retarget.person import run_vertical_of
+    run_vertical = (run_vertical_of(replay, spec, params.dt_s, params.gravity_m_s2)
+                    if RUN_VERTICAL_FROM_PERSON and retarget == "stance" and person is None else None)
     rparams = RetargetParams(contact=params.contact, **(dict(PERSON.retarget) if person is not None else
                                                         dict(RUN_RETARGET) if run_vertical is not None else {}))
     if retarget == "stance":

@@ -227,6 +227,18 @@ def run_vertical_acceleration_m_s2(pelvis: PelvisPath, dt_s: float,
     return np.maximum(np.gradient(np.gradient(smooth, dt_s), dt_s), -gravity_m_s2)
 
 
+def run_vertical_of(replay, spec: BodySpec, dt_s: float, gravity_m_s2: float = 9.81) -> np.ndarray | None:
+    """(N,) the person's vertical CoM acceleration for a run's trunk solve (:func:`run_vertical_acceleration_m_s2`),
+    or None: a walk (the stance rule finds no flight at half the hand-overs), or no pelvis path in the trial."""
+    pelvis = replay.meta.pelvis_path
+    if pelvis is None or len(pelvis.position_m) != len(replay.time_s):
+        return None
+    from gaitlab.motion.retarget.stance import RUNNING, source_timing
+    if source_timing(replay, spec, dt_s).activity != RUNNING:
+        return None
+    return run_vertical_acceleration_m_s2(pelvis, dt_s, gravity_m_s2=gravity_m_s2)
+
+
 def belt_speed_m_s(stance: np.ndarray, ankle_in_world_m: dict, dt_s: float, walking_speed_m_s: float) -> float:
     """A treadmill's belt speed from the source's stance feet in the lab (0 overground), m/s.
 
@@ -249,4 +261,4 @@ def belt_speed_m_s(stance: np.ndarray, ankle_in_world_m: dict, dt_s: float, walk
 
 
 __all__ = ["PIN_SIGMA_S", "PersonTrunk", "RUN_HEIGHT_LOWPASS_HZ", "TREADMILL_SHARE", "belt_speed_m_s", "person_trunk",
-           "run_vertical_acceleration_m_s2", "smoothed_correction", "sole_depth_m", "with_trunk_com"]
+           "run_vertical_acceleration_m_s2", "run_vertical_of", "smoothed_correction", "sole_depth_m", "with_trunk_com"]
