@@ -114,7 +114,7 @@ class TrunkTargets:
         ``reference_weight_deg_per_mm`` × (trunk − reference) keep the trunk on it.
     leg_row_weight : (N, 2) per-sample weights of each stance leg's joint-angle rows [left, right], or None (1).
     vertical_acceleration_m_s2 : (N,) the trunk's vertical acceleration target, m/s², or None: 0, or −g in a
-        flight phase (a run's: the person's CoM acceleration less the limbs', :mod:`gaitlab.motion.retarget.run_height`).
+        flight phase (a run's: the person's CoM acceleration less the limbs', :mod:`gaitlab.motion.retarget.pipeline`).
     """
 
     q_ref_rad: np.ndarray
