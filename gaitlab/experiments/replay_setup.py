@@ -111,7 +111,7 @@ def person_of(options: ReplayOptions, spec, replay):
 #: (:func:`gaitlab.motion.retarget.person.run_vertical_of`, docs/design.md "Running"); False: the smooth default
 #: path (acceleration 0 in stance, −g in flight). ... with these :class:`RetargetParams` fields.
 RUN_VERTICAL_FROM_PERSON = True
-RUN_RETARGET: tuple = (("flat_below_deg", 5.0),)
+RUN_RETARGET: tuple = (("flat_below_deg", 5.0), ("max_roll_rate_deg_s", math.inf))
 
 
 def load_replay_trial(options: ReplayOptions, dt_s: float, spec=None):

@@ -55,6 +55,8 @@ class RetargetParams:
         by a Gaussian of this σ, s (0: none): the rockers' hand-overs take a few milliseconds in the model.
     forefoot_settle_s : 0, or a heel strike's roll arrives at rest where the loaded heel lets the forefoot touch
         (:func:`gaitlab.model.foot_contact.forefoot_contact_pitch`) and settles flat over this long, s.
+    max_roll_rate_deg_s : a heel strike's roll to flat peaks at no more than this, deg/s (math.inf: as fast as the
+        source's own foot; a run's, ``replay_setup.RUN_RETARGET``).
     leg_joint_weights : (6,) weights of a stance leg's joint-angle rows (hip yaw, roll, pitch, knee, ankle
         pitch, roll).
     reach_weight_rad_per_m : the trunk solve's weight on how far a saturated stance leg falls short
@@ -83,6 +85,7 @@ class RetargetParams:
     leg_weight_by_load: float = 0.0
     foot_smoothing_s: float = 0.0
     forefoot_settle_s: float = 0.0
+    max_roll_rate_deg_s: float = MAX_ROLL_RATE_DEG_S
     balance_spin: bool = False
     trunk_window_s: float = 10.0
     trunk_lookahead_s: float = 2.0
@@ -101,6 +104,9 @@ class RetargetParams:
                      "leg_weight_by_load", "foot_smoothing_s", "forefoot_settle_s"):
             if not (math.isfinite(getattr(self, name)) and getattr(self, name) >= 0):
                 raise InputError(f"retarget: {name} must be a non-negative number, got {getattr(self, name)!r}")
+        if not (self.max_roll_rate_deg_s > 0):  # math.inf allowed: the source's own roll
+            raise InputError(f"retarget: max_roll_rate_deg_s must be a positive number of deg/s (or math.inf), "
+                             f"got {self.max_roll_rate_deg_s!r}")
         if not (self.trunk_window_s > 0):  # math.inf allowed: the whole trial at once
             raise InputError(f"retarget: trunk_window_s must be a positive number of seconds (or math.inf), "
                              f"got {self.trunk_window_s!r}")

@@ -19,7 +19,7 @@ from scipy.spatial.transform import Rotation
 from gaitlab.model.body import SIDES, BodySpec
 from gaitlab.model.foot_contact import forefoot_contact_pitch, loaded_spheres, stance_foot_offset
 from gaitlab.model.ik import foot_pose
-from gaitlab.motion.retarget.plan import FLAT_FADE_S, MAX_ROLL_RATE_DEG_S, SINK_SMOOTHING_S
+from gaitlab.motion.retarget.plan import FLAT_FADE_S, SINK_SMOOTHING_S
 from gaitlab.rotations import pitch_matrices, rotate, yaw_matrices
 
 
@@ -101,7 +101,7 @@ def stance_feet(spec, params, stances, yaw, pitch, force, flat_below, n, sagitta
                        if params.forefoot_settle_s > 0 else None)
             pitch_out[side][a:b] = stance_pitch(pitch[side][a:b] - sole_pitch, flat_below,
                                                  int(round(FLAT_FADE_S / dt_s)),
-                                                 1.0 / (math.radians(MAX_ROLL_RATE_DEG_S) * dt_s), landing,
+                                                 1.0 / (math.radians(params.max_roll_rate_deg_s) * dt_s), landing,
                                                  int(round(params.forefoot_settle_s / dt_s)))
             flat = np.abs(pitch_out[side][a:b]) < 1e-9
             idx = np.flatnonzero(flat)
