@@ -12,6 +12,8 @@ Physical invariants:
   ``M (c̈ + g)`` against the plates' total force r ≥ 0.99 fore-aft and vertically, within 15 N
   RMS fore-aft (measured 0.994 / 0.999, 10 N), where the upright trunk on the hips alone is
   ≥ 35 N off (measured 47 N): the upper body's motion relative to the pelvis is that force;
+- a runner's vertical CoM acceleration from its pelvis height is −g in flight (never below) and carries the
+  body weight over whole steps;
 - a retarget held on the CoM path of Wilson's own straight walk comes back with the walk's trunk
   (within 2 mm horizontally), the same footholds and angles within 1.5° RMS; on a treadmill (the
   same walk with its path moved back at 0.6 m/s) the belt is recognised and the plan is the
@@ -260,3 +262,29 @@ def test_the_persons_path_softens_only_the_ankle_pitch_servo():
         [k for i, k in enumerate(params.kp_nm_rad) if i != ankle]
     assert softened.kd_nm_s_rad == params.kd_nm_s_rad
     assert person_params(SimParams(servo="motor"), object()).kp_nm_rad == params.kp_nm_rad
+
+
+def test_a_runners_vertical_acceleration_is_ballistic_in_flight_and_carries_the_weight():
+    """A spring-mass runner's pelvis height (stance a half-sine of force, flights ballistic; 2.7 steps/s, stance
+    0.30 s of each 0.37 s step): :func:`run_vertical_acceleration_m_s2` gives −g through the flights (within
+    1 m/s² once 20 ms inside, the 8 Hz low-pass rounding the edges), never less than −g, and ``M (g + a)`` over
+    whole steps averages the body weight (within 1 %: the legs carry it, nothing else does)."""
+    from gaitlab.motion.retarget.person import run_vertical_acceleration_m_s2
+    from gaitlab.motion.trials.trial import PelvisPath
+    g, dt, step, stance = 9.81, 0.001, 0.37, 0.30
+    t = np.arange(0.0, 8 * step, dt)
+    phase = np.mod(t, step)
+    on = phase < stance
+    peak = g * step / stance * np.pi / 2  # the half-sine's mean over stance carries g over the step
+    accel = np.where(on, peak * np.sin(np.pi * phase / stance), 0.0) - g
+    accel -= accel.mean()  # exact periodic balance on the sampled grid
+    velocity = np.cumsum(accel) * dt
+    velocity -= velocity.mean()
+    height = 1.0 + np.cumsum(velocity) * dt
+    path = PelvisPath(np.column_stack([0 * t, 0 * t, height]), np.zeros((len(t), 3)))
+    a = run_vertical_acceleration_m_s2(path, dt, gravity_m_s2=g)
+    assert a.min() >= -g - 1e-9
+    inside = (~on) & (phase > stance + 0.02) & (phase < step - 0.02) & (t > step) & (t < t[-1] - step)
+    assert inside.any() and np.max(np.abs(a[inside] + g)) <= 1.0
+    middle = (t >= step) & (t < 7 * step)
+    assert np.mean(g + a[middle]) == pytest.approx(g, rel=0.01)
