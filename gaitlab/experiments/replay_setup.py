@@ -127,6 +127,13 @@ def person_of(options: ReplayOptions, spec, replay):
     return with_trunk_com(spec, person.trunk_com_m), person
 
 
+#: A run that carries the pelvis's path plans its trunk's height on the person's vertical CoM acceleration
+#: (:func:`gaitlab.motion.retarget.person.run_vertical_of`, docs/design.md "Running"); False: the smooth default
+#: path (acceleration 0 in stance, −g in flight). ... with these :class:`RetargetParams` fields.
+RUN_VERTICAL_FROM_PERSON = True
+RUN_RETARGET: tuple = (("flat_below_deg", 5.0), ("max_roll_rate_deg_s", math.inf))
+
+
 def load_replay_trial(options: ReplayOptions, dt_s: float, spec=None):
     """The trial of ``options`` and its replay resampled at ``dt_s``: ``(trial, replay)``.
 
@@ -267,14 +274,19 @@ def plan_replay(replay, spec, lock, retarget: str, params: SimParams, urdf: Path
     free = BodyModel(urdf_for(spec, rig=False), rig=False)  # the frame's share: what a free trunk would lack
     sagittal = bool(lock) and set(lock) == set(SAGITTAL_LOCK)
     person = None if lock else person
-    rparams = RetargetParams(contact=params.contact, **(dict(PERSON.retarget) if person is not None else {}))
+    from gaitlab.motion.retarget.person import run_vertical_of
+    run_vertical = (run_vertical_of(replay, spec, params.dt_s, params.gravity_m_s2)
+                    if RUN_VERTICAL_FROM_PERSON and retarget == "stance" and person is None else None)
+    rparams = RetargetParams(contact=params.contact, **(dict(PERSON.retarget) if person is not None else
+                                                        dict(RUN_RETARGET) if run_vertical is not None else {}))
     if retarget == "stance":
         plan = retarget_trial(replay, spec, model.body_mass_kg,
                               lambda q, toe, trunk: planned_com(model, q, toe, trunk), params=rparams,
                               sagittal=sagittal,
                               spin_fn=(lambda q, toe, trunk: planned_spin(free, q, toe, trunk, params.dt_s))
                               if rparams.balance_spin else None,
-                              com_target_m=None if person is None else person.com_m(spec, replay.angles_rad))
+                              com_target_m=None if person is None else person.com_m(spec, replay.angles_rad),
+                              com_vertical_acceleration_m_s2=run_vertical)
     else:
         plan = source_plan(replay, spec, params=rparams)
     locked = [f"{s}_{j}" for s in ("l", "r") for j in lock]

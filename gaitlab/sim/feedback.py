@@ -280,4 +280,5 @@ def balance_state(link_mass_kg: np.ndarray, com_position_in_world_m: np.ndarray,
             trunk_quaternion_xyzw, trunk_angular_velocity_rad_s)
 
 
-__all__ = ["BalanceFeedback", "Feedback", "FeedbackSum", "LoadShareFeedback", "TrunkFeedback", "balance_state", "dcm_gains", "orientation_error_rad"]
+__all__ = ["BalanceFeedback", "Feedback", "FeedbackSum", "LoadShareFeedback", "TrunkFeedback", "balance_state",
+           "dcm_gains", "orientation_error_rad"]
