@@ -135,7 +135,7 @@ def turn_file(tmp_path_factory):
 
 def _replay_of(path, **options):
     from gaitlab.experiments.options import ReplayOptions
-    from gaitlab.experiments.replay_setup import load_replay_trial
+    from gaitlab.experiments.replay_trial import load_replay_trial
     return load_replay_trial(ReplayOptions(trial_path=path, **options), DT, SPEC)
 
 

@@ -15,8 +15,8 @@ import numpy as np
 from gaitlab.experiments import lifecycle
 from gaitlab.experiments.options import LockedReplayOptions, ReplayOptions, body_of
 from gaitlab.experiments.registry import options_for
-from gaitlab.experiments.replay_setup import (clip_to_limits, load_replay_trial, person_feedback, person_of,
-                                              person_params, plan_replay, planned_replay_source)
+from gaitlab.experiments.replay_setup import person_feedback, person_of, person_params, plan_replay
+from gaitlab.experiments.replay_trial import clip_to_limits, load_replay_trial, planned_replay_source
 from gaitlab.experiments.runner import RUNS_ROOT, RunResult, Simulation, execute, urdf_for
 from gaitlab.jsonable import to_jsonable
 from gaitlab.model import ACTUATED_JOINTS
