@@ -43,7 +43,8 @@ def _stand(urdf_dir, leak_s: float | None):
         trunk_com = sim.trunk_origin_in_world_m() + np.array(link_coms_m(spec)["trunk"])
         n = STEPS
         law = TrunkFeedback(np.tile(trunk_com, (n, 1)), np.zeros((n, 3)), np.tile(jacobian_t, (n, 1, 1)),
-                            np.asarray(params.trunk_stiffness_n_m, float), np.asarray(params.trunk_damping_n_s_m, float))
+                            np.asarray(params.trunk_stiffness_n_m, float),
+                            np.asarray(params.trunk_damping_n_s_m, float))
         if leak_s is not None:
             split = LoadShareFeedback(np.tile([PLANNED_LEFT, 1 - PLANNED_LEFT], (n, 1)),
                                       np.tile(2.0 * jacobian_t, (n, 1, 1)), params.dt_s, leak_time_constant_s=leak_s)

@@ -271,6 +271,42 @@ def person_height(plan, spec: BodySpec, reach, share: float, lowpass_hz: float, 
     return replace(plan, q_rad=q, trunk_position_in_world_m=new_trunk, report=report)
 
 
+#: A run's vertical plan follows the person's pelvis height low-passed at this, Hz
+#: (:func:`run_vertical_acceleration_m_s2`).
+RUN_HEIGHT_LOWPASS_HZ = 8.0
+
+
+def run_vertical_acceleration_m_s2(pelvis: PelvisPath, dt_s: float,
+                                   cutoff_hz: float = RUN_HEIGHT_LOWPASS_HZ, gravity_m_s2: float = 9.81) -> np.ndarray:
+    """(N,) a runner's vertical CoM acceleration from the pelvis's height (its origin, uniformly sampled at ``dt_s``),
+    low-passed at ``cutoff_hz``, m/s², never below ``−gravity_m_s2``.
+
+    Running's vertical ground force is ``M (g + z̈_CoM)``; the pelvis carries most of the body's mass and its
+    height moves with the CoM's within millimetres (the legs swing fore and aft, not up): on the development run
+    (treadmill, 2 m/s) ``M (g + z̈_pelvis)`` at 8 Hz follows the plates' total vertical force at r 0.974, peak
+    2.39 BW against the plates' 2.25, 0.20 BW RMS. The trunk's smooth default path (acceleration 0 in stance)
+    plans 1.23 BW and leaves the rig holding the flights (docs/design.md, "Running").
+    """
+    from scipy.signal import butter, sosfiltfilt
+    height = np.asarray(pelvis.position_m, float)[:, 2]
+    sos = butter(2, cutoff_hz, fs=1.0 / dt_s, output="sos")
+    smooth = sosfiltfilt(sos, height, padlen=min(len(height) - 1, int(3.0 / (cutoff_hz * dt_s))))
+    # the ground pushes, never pulls: the CoM falls no faster than g (the pelvis's own tilt and bounce dip below)
+    return np.maximum(np.gradient(np.gradient(smooth, dt_s), dt_s), -gravity_m_s2)
+
+
+def run_vertical_of(replay, spec: BodySpec, dt_s: float, gravity_m_s2: float = 9.81) -> np.ndarray | None:
+    """(N,) the person's vertical CoM acceleration for a run's trunk solve (:func:`run_vertical_acceleration_m_s2`),
+    or None: a walk (the stance rule finds no flight at half the hand-overs), or no pelvis path in the trial."""
+    pelvis = replay.meta.pelvis_path
+    if pelvis is None or len(pelvis.position_m) != len(replay.time_s):
+        return None
+    from gaitlab.motion.retarget.stance import RUNNING, source_timing
+    if source_timing(replay, spec, dt_s).activity != RUNNING:
+        return None
+    return run_vertical_acceleration_m_s2(pelvis, dt_s, gravity_m_s2=gravity_m_s2)
+
+
 def belt_speed_m_s(stance: np.ndarray, ankle_in_world_m: dict, dt_s: float, walking_speed_m_s: float) -> float:
     """A treadmill's belt speed from the source's stance feet in the lab (0 overground), m/s.
 
@@ -292,5 +328,6 @@ def belt_speed_m_s(stance: np.ndarray, ankle_in_world_m: dict, dt_s: float, walk
     return -feet if -feet > TREADMILL_SHARE * abs(walking_speed_m_s) else 0.0
 
 
-__all__ = ["PIN_SIGMA_S", "PersonTrunk", "TREADMILL_SHARE", "belt_speed_m_s", "person_height", "person_trunk", "smoothed_correction",
-           "sole_depth_m", "with_trunk_com"]
+__all__ = ["PIN_SIGMA_S", "PersonTrunk", "RUN_HEIGHT_LOWPASS_HZ", "TREADMILL_SHARE", "belt_speed_m_s", "person_height",
+           "person_trunk", "run_vertical_acceleration_m_s2", "run_vertical_of", "smoothed_correction", "sole_depth_m",
+           "with_trunk_com"]
