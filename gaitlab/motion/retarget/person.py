@@ -229,13 +229,15 @@ def person_height(plan, spec: BodySpec, reach, share: float, lowpass_hz: float, 
     padlen = min(n - 1, int(3.0 / (lowpass_hz * plan.dt_s)))
     eye = np.broadcast_to(np.eye(3), (n, 3, 3))
     trunk = plan.trunk_position_in_world_m
-    diff = np.asarray(plan.person_com_m)[:, 2] - whole_body_com_in_world(spec, plan.q_rad, trunk, eye, plan.toe_rad)[:, 2]
+    com = whole_body_com_in_world(spec, plan.q_rad, trunk, eye, plan.toe_rad)
+    diff = np.asarray(plan.person_com_m)[:, 2] - com[:, 2]
     dz = share * sosfiltfilt(sos, diff - diff.mean(), padlen=padlen)
     new_trunk = trunk + np.column_stack([0 * dz, 0 * dz, dz])
     q, target = plan.q_rad.copy(), reach.limit - reach.soft
     pivots = np.zeros((n, 2))
     for k, side in enumerate(SIDES):
-        positions, rotations = leg_link_frames(spec, side, plan.q_rad[:, 6 * k:6 * k + 6], trunk, eye, plan.toe_rad[:, k])
+        positions, rotations = leg_link_frames(spec, side, plan.q_rad[:, 6 * k:6 * k + 6], trunk, eye,
+                                               plan.toe_rad[:, k])
         ankle, rotation = positions[:, 5], rotations[:, 5]
         hip = new_trunk + np.array([0.0, spec.hip_y_m(side), 0.0])
         heading = plan.heading_rad[:, k]
