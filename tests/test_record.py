@@ -271,6 +271,41 @@ def test_verify_rejects_a_truncated_file(recording, tmp_path):
         verify_recording(broken)
 
 
+def test_a_recording_without_its_footer_is_an_os_error_and_no_file(walk, recording, tmp_path, monkeypatch):
+    """rerun's file sink only logs a full disk and stops: the missing footer is raised (ENOSPC when the disk
+    is full, else EIO) and the truncated temporary file is not renamed onto the recording."""
+    import errno
+    import os
+
+    from gaitlab.output import record
+    data = recording.read_bytes()
+    assert data[-64:].find(record.FOOTER_MAGIC) >= 0  # a complete recording ends with it
+    broken = tmp_path / ".broken.rrd.tmp"
+    broken.write_bytes(data[: len(data) // 2])
+    with pytest.raises(OSError) as info:
+        record._check_footer(broken, tmp_path / "recording.rrd")
+    assert info.value.errno in (errno.ENOSPC, errno.EIO) and info.value.filename == str(tmp_path / "recording.rrd")
+
+    class Full:  # statvfs of a full disk: no block left
+        f_bavail, f_frsize = 0, 4096
+    monkeypatch.setattr(os, "statvfs", lambda path: Full())
+    with pytest.raises(OSError) as info:
+        record._check_footer(broken, tmp_path / "recording.rrd")
+    assert info.value.errno == errno.ENOSPC
+    monkeypatch.undo()
+
+    log, signals, spec = walk
+    real_check = record._check_footer
+
+    def truncate_then_check(tmp, path):
+        tmp.write_bytes(tmp.read_bytes()[:1000])  # what the sink leaves when the disk fills
+        real_check(tmp, path)
+    monkeypatch.setattr(record, "_check_footer", truncate_then_check)
+    with pytest.raises(OSError):
+        write_recording(tmp_path / "recording.rrd", log, signals, spec, name="x")
+    assert os.listdir(tmp_path) == [broken.name]  # neither the recording nor its temporary file
+
+
 def test_extra_states_of_the_wrong_length_are_refused(walk, tmp_path):
     log, signals, spec = walk
     with pytest.raises(InputError, match="extra_states"):

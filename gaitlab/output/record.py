@@ -1,13 +1,16 @@
 """The rerun recording (``.rrd``) of a run, written in columns from a SimLog and its signals.
 
 Everything is sent with ``send_columns`` (one call per entity, not one per step), on
-its own :class:`rerun.RecordingStream` encoded into memory (rerun's binary stream), then
-written to the file in one go through a temporary file and a rename: the file on disk is
-a complete recording (footer included, it passes ``rerun rrd verify``) or is not there,
-and an OS error while writing (a full disk) is raised as it is — rerun's own file sink
-only logs such an error and leaves a truncated file. An error half-way through the
-sending still writes what was sent (a shorter recording that verifies). The stream is always disconnected in
-a ``finally``. Positions, vectors and transforms are stored as float32 by rerun's own
+its own :class:`rerun.RecordingStream` saved by rerun's file sink to a temporary name beside
+the file, flushed after each entity (so at most one entity's columns wait in rerun's queue),
+then renamed: the file on disk is a complete recording (footer included, it passes ``rerun rrd
+verify``) or is not there. rerun's file sink only logs an OS error (a full disk) and stops,
+leaving a file without its footer: the footer (``RRF2FOOT`` at the end, :data:`FOOTER_MAGIC`)
+is checked before the rename and its absence raised as an ``OSError`` (``ENOSPC`` when the disk
+is full). The recording is never held in memory whole (a 60 s replay's 63 MB file took 250 MB
+more while rerun's binary stream held it encoded in memory). An error half-way through the
+sending still writes what was sent (a shorter recording that verifies), then is raised. The
+stream is always disconnected in a ``finally``. Positions, vectors and transforms are stored as float32 by rerun's own
 component types (``Position3D``, ``Vector3D``, ``Translation3D``); the time series as
 rerun's float64 ``Scalar``.
 
@@ -35,6 +38,8 @@ A default blueprint (3D view, time-series tabs, state lanes) is embedded in the 
 
 from __future__ import annotations
 
+import errno
+import os
 import subprocess
 import sys
 import uuid
@@ -57,6 +62,8 @@ from gaitlab.sim.simlog import SimLog
 
 APPLICATION_ID = "gaitlab"
 RECORDING_FILE = "recording.rrd"
+#: The bytes a complete ``.rrd`` ends with (its footer's magic, then its version), rerun 0.41.
+FOOTER_MAGIC = b"RRF2FOOT"
 
 #: Line spacing of the floor grid (z = 0) of the 3D view, m.
 GROUND_GRID_SPACING_M = 0.5
@@ -342,20 +349,45 @@ def write_recording(path: Path | str, log: SimLog, signals: GaitSignals, spec: B
     every = max(1, int(round(1.0 / (rate_3d_hz * log.dt_s))))
     rows_3d = np.arange(0, n, every)
     stream = rr.RecordingStream(APPLICATION_ID, recording_id=recording_id or str(uuid.uuid4()))
-    sink = stream.binary_stream()
-    try:
-        stream.send_blueprint(default_blueprint(log, extra_states), make_active=False, make_default=True)
-        stream.send_recording_name(name)
-        w = _Writer(stream, log, signals)
-        _log_states(w, signals, extra_states)
-        _log_time_series(w, log, signals)
-        _log_world(w, log, signals, spec, rows_3d)
-    finally:  # what was sent, with its footer: the whole recording, or (an error half-way) its first part
-        stream.disconnect()
-        data = sink.read(flush=True) or b""
-        with atomic_path(path) as tmp:
-            tmp.write_bytes(data)
+    failure: BaseException | None = None
+    with atomic_path(path) as tmp:
+        try:
+            stream.save(tmp)
+        except RuntimeError as exc:  # rerun's "Failed to create file: <OS error>, path: ..."
+            raise OSError(errno.EACCES, f"cannot create the recording ({exc})", str(path)) from exc
+        try:
+            stream.send_blueprint(default_blueprint(log, extra_states), make_active=False, make_default=True)
+            stream.send_recording_name(name)
+            w = _Writer(stream, log, signals)
+            _log_states(w, signals, extra_states)
+            _log_time_series(w, log, signals)
+            _log_world(w, log, signals, spec, rows_3d)
+        except BaseException as exc:  # what was sent is kept (with its footer), then the error is raised
+            failure = exc
+        finally:
+            stream.disconnect()  # writes the footer and closes the file
+        _check_footer(tmp, path)
+    if failure is not None:
+        raise failure
     return path
+
+
+def _check_footer(tmp: Path, path: Path) -> None:
+    """Raise ``OSError`` unless ``tmp`` ends with rerun's footer (the file sink stopped early: module doc)."""
+    size = tmp.stat().st_size if tmp.is_file() else 0
+    tail = b""
+    if size:
+        with open(tmp, "rb") as f:
+            f.seek(max(size - 64, 0))
+            tail = f.read()
+    if FOOTER_MAGIC in tail:
+        return
+    stat = os.statvfs(tmp.parent)
+    if stat.f_bavail * stat.f_frsize < (1 << 20):
+        raise OSError(errno.ENOSPC, "No space left on device (the recording stopped at "
+                      f"{size / 1e6:.1f} MB)", str(path))
+    raise OSError(errno.EIO, f"the recording has no footer: rerun's file sink stopped at {size / 1e6:.1f} MB "
+                  "(its own message above says why)", str(path))
 
 
 def verify_recording(path: Path | str, *more: Path | str) -> None:
