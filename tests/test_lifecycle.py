@@ -187,7 +187,7 @@ def test_enospc_while_writing_is_one_line_and_the_run_is_marked_error(writer, tm
     def full(path, *args, **kwargs):  # noqa: ARG001
         Path(path).write_bytes(b"half a file")
         raise OSError(errno.ENOSPC, "No space left on device", str(path))
-    monkeypatch.setattr({"write_signals_table": "gaitlab.experiments.runner.write_signals_table",
+    monkeypatch.setattr({"write_signals_table": "gaitlab.output.table.write_signals_table",
                          "write_recording": "gaitlab.output.record.write_recording"}[writer], full)
     folder = tmp_path / "run"
     code, out, err = run_cli(["stand", "--duration", "1", "--out", folder], capsys)
@@ -202,7 +202,7 @@ def test_enospc_while_writing_is_one_line_and_the_run_is_marked_error(writer, tm
 def test_permission_denied_is_one_line(tmp_path, monkeypatch, capsys):
     def denied(*args, **kwargs):  # noqa: ARG001
         raise PermissionError(errno.EACCES, "Permission denied", str(tmp_path / "run" / "signals.parquet"))
-    monkeypatch.setattr("gaitlab.experiments.runner.write_signals_table", denied)
+    monkeypatch.setattr("gaitlab.output.table.write_signals_table", denied)
     code, _, err = run_cli(["stand", "--duration", "1", "--out", tmp_path / "run"], capsys)
     one_line_error(code, err, "Permission denied", "a folder you can write to")
     assert json.loads((tmp_path / "run" / "metrics.json").read_text())["status"] == "error"

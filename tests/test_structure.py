@@ -188,3 +188,36 @@ def test_the_design_notes_map_every_module():
         if f"| `{rel}` |" not in table:
             missing.append(rel)
     assert not missing, f"docs/design.md's package map lacks: {missing}"
+
+
+#: What the command line's import and a run's pre-loop modules must not load (issue 20: imports where they are
+#: used): the figures' and the recording's libraries load after the loop; ``--help`` and argument errors load none
+#: of the heavy ones.
+AFTER_THE_LOOP = ("matplotlib", "rerun")
+NOT_FOR_THE_COMMAND_LINE = AFTER_THE_LOOP + ("pandas", "pyarrow", "scipy.signal", "pybullet", "pinocchio")
+#: A run's modules up to its first step: the runner, the simulator and each kind's planning (the replay's loader,
+#: retarget and feed-forward; the walk's pattern).
+PRE_LOOP_MODULES = ("gaitlab.experiments.registry", "gaitlab.experiments.runner", "gaitlab.experiments.lifecycle",
+                    "gaitlab.sim.simulator", "gaitlab.experiments.replay", "gaitlab.experiments.replay_setup",
+                    "gaitlab.experiments.walk", "gaitlab.experiments.standing", "gaitlab.motion.trials.loaders",
+                    "gaitlab.motion.retarget.pipeline", "gaitlab.motion.feedforward")
+
+
+def _loaded_after(*modules: str) -> set[str]:
+    """The module names in ``sys.modules`` of a fresh interpreter after importing ``modules``."""
+    import json
+    import subprocess
+    import sys
+    code = f"import importlib, json, sys\nfor m in {list(modules)!r}: importlib.import_module(m)\n" \
+           "print(json.dumps(sorted(sys.modules)))"
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, check=True)
+    return set(json.loads(done.stdout.splitlines()[-1]))
+
+
+def test_the_command_line_and_a_runs_pre_loop_modules_leave_the_heavy_imports_for_later():
+    cli = _loaded_after("gaitlab.cli")
+    assert not cli & set(NOT_FOR_THE_COMMAND_LINE), sorted(cli & set(NOT_FOR_THE_COMMAND_LINE))
+    walk = _loaded_after("gaitlab.cli", "gaitlab.experiments.runner", "gaitlab.experiments.walk")
+    assert not walk & {"pandas", "pyarrow", *AFTER_THE_LOOP}, sorted(walk & {"pandas", "pyarrow", *AFTER_THE_LOOP})
+    pre_loop = _loaded_after("gaitlab.cli", *PRE_LOOP_MODULES)
+    assert not pre_loop & set(AFTER_THE_LOOP), sorted(pre_loop & set(AFTER_THE_LOOP))

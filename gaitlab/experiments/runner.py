@@ -14,8 +14,8 @@ error while writing (a full disk, no permission) finishes the run ``error`` with
 and is raised as one line (:class:`~gaitlab.experiments.lifecycle.RunOSError`, exit 2).
 Before the first step the run's memory is estimated and a run too large for the machine is
 refused (:func:`~gaitlab.experiments.lifecycle.check_run_size`). :func:`urdf_for` gives the
-URDF of a body (the committed file or a cached generated one). The analysis, the recording (rerun) and the
-figures (matplotlib) are imported after the loop, not before the first step.
+URDF of a body (the committed file or a cached generated one). The analysis, the table (pandas, pyarrow), the
+recording (rerun) and the figures (matplotlib) are imported after the loop, not before the first step.
 """
 
 from __future__ import annotations
@@ -36,7 +36,6 @@ from gaitlab.jsonable import to_jsonable
 from gaitlab.model import BodySpec, preset, write_urdf
 from gaitlab.output.background import Background
 from gaitlab.output.rundir import RunDir, Stage
-from gaitlab.output.table import write_signals_table
 from gaitlab.sim.feedback import Feedback
 from gaitlab.sim.params import FaultLimits, SimParams, TrunkPush
 from gaitlab.sim.simlog import SimLog
@@ -193,6 +192,7 @@ def _execute(run: RunDir, experiment: str, spec: BodySpec, sim_def: Simulation, 
                 from gaitlab.analysis.metrics import common_metrics, compute_signals
                 from gaitlab.output import figures  # before the figure worker is forked: it inherits matplotlib
                 from gaitlab.output.record import write_recording
+                from gaitlab.output.table import write_signals_table  # pandas, pyarrow: after the loop
                 signals = compute_signals(log, analysis)
                 lifecycle.stage(Stage.WRITE)
                 outputs.figures = Background(lambda: _figures(run.root, log, signals, spec, WORKER_FIGURES,

@@ -375,19 +375,13 @@ def write_recording(path: Path | str, log: SimLog, signals: GaitSignals, spec: B
 def _check_footer(tmp: Path, path: Path) -> None:
     """Raise ``OSError`` unless ``tmp`` ends with rerun's footer (the file sink stopped early: module doc)."""
     size = tmp.stat().st_size if tmp.is_file() else 0
-    tail = b""
-    if size:
-        with open(tmp, "rb") as f:
-            f.seek(max(size - 64, 0))
-            tail = f.read()
-    if FOOTER_MAGIC in tail:
-        return
-    stat = os.statvfs(tmp.parent)
-    if stat.f_bavail * stat.f_frsize < (1 << 20):
-        raise OSError(errno.ENOSPC, "No space left on device (the recording stopped at "
-                      f"{size / 1e6:.1f} MB)", str(path))
-    raise OSError(errno.EIO, f"the recording has no footer: rerun's file sink stopped at {size / 1e6:.1f} MB "
-                  "(its own message above says why)", str(path))
+    with open(tmp if size else os.devnull, "rb") as f:
+        tail = f.read() if size < 64 else (f.seek(size - 64), f.read())[1]
+    if FOOTER_MAGIC not in tail:
+        stat = os.statvfs(tmp.parent)
+        full = stat.f_bavail * stat.f_frsize < (1 << 20)
+        raise OSError(errno.ENOSPC if full else errno.EIO, ("No space left on device" if full else "no footer")
+                      + f": rerun's file sink stopped the recording at {size / 1e6:.1f} MB", str(path))
 
 
 def verify_recording(path: Path | str, *more: Path | str) -> None:
