@@ -44,7 +44,13 @@ STYLE = {
     "font.size": 9, "axes.titlesize": 10, "axes.labelsize": 9, "legend.fontsize": 8,
     "axes.grid": True, "grid.alpha": 0.35, "grid.linewidth": 0.6, "lines.linewidth": 1.1,
     "axes.spines.top": False, "axes.spines.right": False, "savefig.dpi": DPI,
+    # titles at the axes' top (no x ticks there): matplotlib's automatic placement measures every y tick label
+    # of the panel first (a quarter of the 12-panel figures' drawing)
+    "axes.titley": 1.0,
 }
+#: zlib level of the PNGs (lossless: the same pixels; 3 encodes in about half the time of PIL's 6 for 10 %
+#: larger files).
+PNG_COMPRESS_LEVEL = 3
 
 
 def rows(n: int, max_points: int = MAX_POINTS) -> np.ndarray:
@@ -59,7 +65,7 @@ def save(fig: Figure, path: Path | str) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     with atomic_path(path) as tmp:
-        fig.savefig(tmp, format="png", dpi=DPI)
+        fig.savefig(tmp, format="png", dpi=DPI, pil_kwargs={"compress_level": PNG_COMPRESS_LEVEL})
     return path
 
 
@@ -71,5 +77,5 @@ def figure(width_in: float, height_in: float, **margins) -> Figure:
     return fig
 
 
-__all__ = ["DPI", "MAX_POINTS", "PHASE_COLOR", "PHASE_RGB", "SIDE_COLOR", "SIDE_RGB", "SIDE_RGB_LIGHT",
+__all__ = ["DPI", "MAX_POINTS", "PNG_COMPRESS_LEVEL", "PHASE_COLOR", "PHASE_RGB", "SIDE_COLOR", "SIDE_RGB", "SIDE_RGB_LIGHT",
            "SIDE_WORD", "STATE_RGB", "STYLE", "figure", "rows", "save"]
