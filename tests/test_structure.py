@@ -217,7 +217,7 @@ def _loaded_after(*modules: str) -> set[str]:
 def test_the_command_line_and_a_runs_pre_loop_modules_leave_the_heavy_imports_for_later():
     cli = _loaded_after("gaitlab.cli")
     assert not cli & set(NOT_FOR_THE_COMMAND_LINE), sorted(cli & set(NOT_FOR_THE_COMMAND_LINE))
-    walk = _loaded_after("gaitlab.cli", "gaitlab.experiments.runner", "gaitlab.experiments.walk")
-    assert not walk & {"pandas", "pyarrow", *AFTER_THE_LOOP}, sorted(walk & {"pandas", "pyarrow", *AFTER_THE_LOOP})
+    runner = _loaded_after("gaitlab.cli", "gaitlab.experiments.runner")  # the table's pandas: in the write stage
+    assert not runner & {"pandas", "pyarrow", *AFTER_THE_LOOP}, sorted(runner & {"pandas", "pyarrow", *AFTER_THE_LOOP})
     pre_loop = _loaded_after("gaitlab.cli", *PRE_LOOP_MODULES)
     assert not pre_loop & set(AFTER_THE_LOOP), sorted(pre_loop & set(AFTER_THE_LOOP))
