@@ -44,10 +44,6 @@ from gaitlab.sim.simulator import Simulator
 REPO_ROOT = Path(__file__).resolve().parents[2]
 URDF_DIR = REPO_ROOT / "urdf"
 RUNS_ROOT = Path("runs")
-#: The standard figures drawn by the background worker (with the kind's own), while this process writes the
-#: table and the recording and then draws the rest: the split that balances the two on the default experiment 2
-#: (CPU s: these three 1.4, the table, recording and other three 1.2; docs/design.md, "Outputs of a run").
-WORKER_FIGURES = ("foot_switches.png", "joint_angles.png", "torques.png")
 
 
 @dataclass
@@ -195,7 +191,9 @@ def _execute(run: RunDir, experiment: str, spec: BodySpec, sim_def: Simulation, 
                 from gaitlab.output.table import write_signals_table  # pandas, pyarrow: after the loop
                 signals = compute_signals(log, analysis)
                 lifecycle.stage(Stage.WRITE)
-                outputs.figures = Background(lambda: _figures(run.root, log, signals, spec, WORKER_FIGURES,
+                # the worker's figures (and the kind's own) vs this process' table, recording and other figures
+                worker_figures, own_figures = figures.split_figures(log.n_filled)
+                outputs.figures = Background(lambda: _figures(run.root, log, signals, spec, worker_figures,
                                                               extra_figures))
                 extra = extra_columns(log) if extra_columns is not None else None
                 write_signals_table(run.path("signals.parquet"), log, signals, extra=extra)
@@ -211,8 +209,7 @@ def _execute(run: RunDir, experiment: str, spec: BodySpec, sim_def: Simulation, 
                 metrics["quality"] = _quality(log, signals, params or SimParams(), trunk_plan_m, planned_activity)
                 metrics.setdefault("trial", {"source": config.get("trial_source", experiment),
                                              "duration_s": len(sim_def.q_target_rad) * log.dt_s})
-            written = _figures(run.root, log, signals, spec, tuple(n for n in figures.STANDARD_FIGURES
-                                                                   if n not in WORKER_FIGURES), None)
+            written = _figures(run.root, log, signals, spec, own_figures, None)
             written += outputs.figures.result()
             metrics["outputs"] = {"analysis_recording_figures_wall_s": time.perf_counter() - t_an,
                                   "figures": sorted(Path(p).name for p in written)}

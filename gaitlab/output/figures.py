@@ -284,6 +284,28 @@ def write_standard_figures(out_dir: Path | str, log: SimLog, signals: GaitSignal
 #: The standard figures, in the order :func:`write_standard_figures` draws them.
 STANDARD_FIGURES = ("zmp_vs_time.png", "cog_vs_time.png", "foot_switches.png", "zmp_path_top_view.png",
                     "joint_angles.png", "torques.png")
+#: Wall time of each standard figure, (s, s per logged step): a line through its times on a 3-stride replay
+#: (3,800 steps) and a 60 s one (60,000), this machine; ``"table+recording"`` is what the run's own process
+#: writes besides (signals.parquet and recording.rrd).
+OUTPUT_COST_S = {"zmp_vs_time.png": (0.115, 3.8e-6), "cog_vs_time.png": (0.124, 4.1e-6),
+                 "foot_switches.png": (0.126, 1.0e-6), "zmp_path_top_view.png": (0.087, 0.7e-6),
+                 "joint_angles.png": (0.365, 1.2e-6), "torques.png": (0.275, 4.0e-6),
+                 "table+recording": (0.084, 25e-6)}
+
+
+def split_figures(n_steps: int) -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """(worker's, this process') standard figures for a run of ``n_steps`` logged steps: the longest first, each
+    to whichever of the two is done sooner (:data:`OUTPUT_COST_S`; this process also writes the table and the
+    recording, which grow with the run: a long run's time plots go to the worker, a short run's to this one)."""
+    cost = {name: a + b * n_steps for name, (a, b) in OUTPUT_COST_S.items()}
+    load = {"worker": 0.0, "here": cost["table+recording"]}
+    picked: dict[str, list[str]] = {"worker": [], "here": []}
+    for name in sorted(STANDARD_FIGURES, key=lambda f: -cost[f]):
+        side = min(load, key=load.get)
+        picked[side].append(name)
+        load[side] += cost[name]
+    return tuple(n for n in STANDARD_FIGURES if n in picked["worker"]), tuple(
+        n for n in STANDARD_FIGURES if n in picked["here"])
 
 
 def comparison_overlay(runs: dict, out_dir: Path | str) -> list[Path]:
