@@ -77,5 +77,6 @@ def figure(width_in: float, height_in: float, **margins) -> Figure:
     return fig
 
 
-__all__ = ["DPI", "MAX_POINTS", "PNG_COMPRESS_LEVEL", "PHASE_COLOR", "PHASE_RGB", "SIDE_COLOR", "SIDE_RGB", "SIDE_RGB_LIGHT",
+__all__ = ["DPI", "MAX_POINTS", "PNG_COMPRESS_LEVEL", "PHASE_COLOR", "PHASE_RGB", "SIDE_COLOR", "SIDE_RGB",
+           "SIDE_RGB_LIGHT",
            "SIDE_WORD", "STATE_RGB", "STYLE", "figure", "rows", "save"]
