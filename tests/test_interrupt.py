@@ -315,3 +315,34 @@ def test_interrupted_sweep(how, tmp_path):
         if (run_dir / "recording.rrd").exists():
             verify_recording(run_dir / "recording.rrd")
     assert not temporary_files(folder), temporary_files(folder)
+
+
+FINALIZER_SIGNAL = """
+import os, signal, time
+from gaitlab.experiments.interrupts import install_signal_handlers
+install_signal_handlers()
+class Finalized:
+    def __del__(self):  # the signal arrives while a finalizer runs: its KeyboardInterrupt cannot propagate from here
+        os.kill(os.getpid(), signal.SIGTERM)
+        start = time.monotonic()
+        while time.monotonic() - start < 0.05:
+            pass
+try:
+    item = Finalized()
+    del item
+    time.sleep(2.0)
+    print("lost")
+except KeyboardInterrupt as exc:
+    print("raised", exc)
+"""
+
+
+def test_a_signal_during_a_finalizer_is_not_lost():
+    """A SIGTERM whose KeyboardInterrupt is raised inside a ``__del__`` (Python prints "Exception ignored" and
+    drops it) is sent again and raised in the main flow within the 2 s the process then sleeps, with no
+    traceback on stderr (the race a run's garbage collection can hit)."""
+    env = {**os.environ, "PYTHONPATH": str(REPO) + os.pathsep + os.environ.get("PYTHONPATH", "")}
+    done = subprocess.run([sys.executable, "-c", FINALIZER_SIGNAL], env=env, capture_output=True, text=True,
+                          timeout=60)
+    assert done.stdout.strip() == "raised SIGTERM", (done.stdout, done.stderr)
+    assert "Traceback" not in done.stderr and "Exception ignored" not in done.stderr, done.stderr

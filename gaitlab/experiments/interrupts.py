@@ -8,6 +8,10 @@
 - :func:`deferred_interrupts` (the runner's writing of the simulated data, ``signals.parquet`` and
   ``recording.rrd``): a signal is noted and raised when the block ends, so an interrupted run keeps its
   data (:func:`interrupted_stage` says in which stage it came); a second signal there is raised at once.
+- A signal whose ``KeyboardInterrupt`` is raised where Python cannot propagate it (a ``__del__``, a weakref or
+  garbage-collector callback: "Exception ignored in ...") would be lost; :func:`install_signal_handlers` also
+  installs a ``sys.unraisablehook`` that sends that signal again a millisecond later, from a timer thread, so it
+  is raised where the main thread can handle it (:func:`_redeliver_unraisable`).
 - Once a run is complete (:func:`mark_complete`) a signal is ignored: its summary is being written and the
   process ends with the run's status; :func:`ignore_signals` keeps it so while the interpreter ends.
 
@@ -17,6 +21,7 @@ Standard library only (``gaitlab --help`` stays quick).
 from __future__ import annotations
 
 import contextlib
+import os
 import signal
 import sys
 import threading
@@ -61,9 +66,26 @@ def install_signal_handlers() -> dict | None:
     previous = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
     for signum in previous:
         signal.signal(signum, _handler)
+    if sys.unraisablehook is not _redeliver_unraisable:
+        _STATE["unraisablehook"], sys.unraisablehook = sys.unraisablehook, _redeliver_unraisable
     if hasattr(signal, "pthread_sigmask"):  # started with them blocked (a scheduler, a test): a pending one arrives now
         signal.pthread_sigmask(signal.SIG_UNBLOCK, list(previous))
     return previous
+
+
+def _redeliver_unraisable(unraisable) -> None:
+    """``sys.unraisablehook``: our handler's KeyboardInterrupt swallowed where it cannot propagate (a finalizer or
+    a GC callback) is not lost: its signal is sent again 1 ms later (a timer thread; the main thread then raises it
+    at an ordinary point). Any other unraisable exception goes to the previous hook."""
+    exc = unraisable.exc_value
+    name = str(exc.args[0]) if isinstance(exc, KeyboardInterrupt) and exc.args else ""
+    if name in ("SIGINT", "SIGTERM"):
+        if not _STATE.get("complete"):
+            timer = threading.Timer(0.001, os.kill, (os.getpid(), getattr(signal, name)))
+            timer.daemon = True
+            timer.start()
+        return
+    (_STATE.get("unraisablehook") or sys.__unraisablehook__)(unraisable)
 
 
 def hold_signals_until_main() -> None:
