@@ -136,12 +136,16 @@ def _run_kind_of(argv: list[str]) -> str | None:
 def main(argv: list[str] | None = None) -> int:
     from gaitlab.experiments.interrupts import install_signal_handlers, restore_signal_handlers
     previous = install_signal_handlers()  # SIGINT and SIGTERM: KeyboardInterrupt from here on, whatever the stage
+    code = None
     try:
-        return _main(argv)
+        code = _main(argv)
+        return code
     finally:
         if _COMMAND:  # the process ends with the status computed: a signal now cannot lose anything
-            from gaitlab.experiments.interrupts import ignore_signals
+            from gaitlab.experiments.interrupts import forget_unhandled_interrupt, ignore_signals
             ignore_signals()
+            if code == EXIT_INTERRUPTED:  # caught: the process ends with 130, not by SIGINT (the function's doc)
+                forget_unhandled_interrupt()
         else:
             restore_signal_handlers(previous)
 

@@ -10,7 +10,7 @@
   data (:func:`interrupted_stage` says in which stage it came); a second signal there is raised at once.
 - A signal whose ``KeyboardInterrupt`` is raised where Python cannot propagate it (a ``__del__``, a weakref or
   garbage-collector callback: "Exception ignored in ...") would be lost; :func:`install_signal_handlers` also
-  installs a ``sys.unraisablehook`` that sends that signal again a millisecond later, from a timer thread, so it
+  installs a ``sys.unraisablehook`` that sends that signal again once the hook has returned, from a thread, so it
   is raised where the main thread can handle it (:func:`_redeliver_unraisable`).
 - Once a run is complete (:func:`mark_complete`) a signal is ignored: its summary is being written and the
   process ends with the run's status; :func:`ignore_signals` keeps it so while the interpreter ends.
@@ -20,11 +20,13 @@ Standard library only (``gaitlab --help`` stays quick).
 
 from __future__ import annotations
 
+import _thread
 import contextlib
 import os
 import signal
 import sys
 import threading
+import time
 from collections.abc import Iterator
 
 _STATE = {"stage": None, "shield": 0, "pending": None, "pending_stage": None, "early": False, "early_pending": None,
@@ -75,17 +77,25 @@ def install_signal_handlers() -> dict | None:
 
 def _redeliver_unraisable(unraisable) -> None:
     """``sys.unraisablehook``: our handler's KeyboardInterrupt swallowed where it cannot propagate (a finalizer or
-    a GC callback) is not lost: its signal is sent again 1 ms later (a timer thread; the main thread then raises it
-    at an ordinary point). Any other unraisable exception goes to the previous hook."""
+    a GC callback) is not lost: its signal is sent again 5 ms after this hook has returned, from a new thread (the
+    main thread then raises it at an ordinary point; sent while the hook still ran, it would be lost in the hook).
+    Any other unraisable exception goes to the previous hook."""
     exc = unraisable.exc_value
     name = str(exc.args[0]) if isinstance(exc, KeyboardInterrupt) and exc.args else ""
-    if name in ("SIGINT", "SIGTERM"):
-        if not _STATE.get("complete"):
-            timer = threading.Timer(0.001, os.kill, (os.getpid(), getattr(signal, name)))
-            timer.daemon = True
-            timer.start()
+    if name not in ("SIGINT", "SIGTERM"):
+        (_STATE.get("unraisablehook") or sys.__unraisablehook__)(unraisable)
         return
-    (_STATE.get("unraisablehook") or sys.__unraisablehook__)(unraisable)
+    if _STATE.get("complete"):
+        return
+    returned = threading.Event()
+
+    def resend() -> None:
+        returned.wait(1.0)
+        time.sleep(0.005)
+        os.kill(os.getpid(), getattr(signal, name))
+
+    _thread.start_new_thread(resend, ())  # does not wait for the thread to start (threading.Thread.start does)
+    returned.set()
 
 
 def hold_signals_until_main() -> None:
@@ -108,6 +118,19 @@ def ignore_signals() -> None:
     if threading.current_thread() is threading.main_thread():
         for signum in (signal.SIGINT, signal.SIGTERM):
             signal.signal(signum, signal.SIG_IGN)
+
+
+def forget_unhandled_interrupt() -> None:
+    """Clear CPython's "an uncaught KeyboardInterrupt ended the program" flag before a handled interruption exits.
+
+    CPython sets that flag when a KeyboardInterrupt leaves code run through ``PyRun_String`` (which some
+    extension modules use while they are imported) and, at exit, ends the process by SIGINT (status −2)
+    instead of the status returned, even when the interrupt was caught later. Running any string through
+    ``PyRun_SimpleString`` resets it (CPython's ``run_eval_code_obj``). Measured: a SIGTERM 0.15–0.35 s after
+    ``gaitlab stand`` started (its imports) ended 4–6 of 30 runs with −2 instead of 130.
+    """
+    import ctypes
+    ctypes.pythonapi.PyRun_SimpleString(b"pass")
 
 
 def restore_signal_handlers(previous: dict | None) -> None:
@@ -160,6 +183,7 @@ def signal_name(exc: BaseException) -> str:
     return str(exc.args[0]) if exc.args and str(exc.args[0]).startswith("SIG") else "SIGINT"
 
 
-__all__ = ["deferred_interrupts", "handlers_for_the_run", "hold_signals_until_main", "ignore_signals",
+__all__ = ["deferred_interrupts", "forget_unhandled_interrupt", "handlers_for_the_run", "hold_signals_until_main",
+           "ignore_signals",
            "install_signal_handlers", "interrupted_stage", "mark_complete", "note_stage", "pending_interrupt",
            "raise_held_signal", "restore_signal_handlers", "signal_name"]
