@@ -258,7 +258,8 @@ VALIDATE_CASES = {
 
 
 @pytest.mark.parametrize("case", list(VALIDATE_CASES))
-def test_implausible_plates_are_refused_with_the_number(case, tmp_path, capsys):
+def test_implausible_plates_are_refused_with_the_number(case, tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # assert_refused also looks at ./runs: not the checkout's own runs
     run = sp.write_run(tmp_path / "run", sim_mass_kg=sp.SUBJECT_KG)
     grf, extra = VALIDATE_CASES[case][0](tmp_path)
     code, out, err = run_cli(["validate", run, "--grf", grf, *extra], capsys)
@@ -276,7 +277,8 @@ def test_a_body_mass_the_plates_contradict_is_warned(tmp_path, capsys):
     assert any("--body-mass 150 kg weighs 1472 N but the plates carry" in w for w in body["warnings"]), body["warnings"]
 
 
-def test_a_damaged_force_column_under_validate_is_one_line(tmp_path, capsys):
+def test_a_damaged_force_column_under_validate_is_one_line(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # assert_refused also looks at ./runs: not the checkout's own runs
     run = sp.write_run(tmp_path / "run")
     table = pd.read_parquet(run / "signals.parquet")
     table["normal_force_l_n"] = table["normal_force_l_n"].astype(str)
