@@ -178,14 +178,14 @@ def test_sigterm_while_the_plan_is_made(tmp_path):
 
 
 def test_sigterm_at_ten_moments_of_a_stand(tmp_path):
-    """Issue 19: SIGTERM at 10 evenly spaced moments of a ``stand --duration 3``, from 0.2 s to its last output
+    """Issue 19: SIGTERM at 10 evenly spaced moments of a ``stand --duration 1.5``, from 0.2 s to its last output
     (read off one uninterrupted run): exit 130 or 0, every interrupted run marked so with its stage, and wherever
     a step was simulated the data kept (signals.parquet with every step; the recordings verified in one call).
     Two runs at a time (two cores), each timed from its own start; the moments come from two uninterrupted
     runs made the same way."""
     started = time.time()
     references = [tmp_path / f"reference{k}" for k in range(2)]
-    for proc in [start(["stand", "--duration", "3", "--out", str(r)], tmp_path) for r in references]:
+    for proc in [start(["stand", "--duration", "1.5", "--out", str(r)], tmp_path) for r in references]:
         code, _, err = finish(proc, timeout_s=180)
         assert code == 0, err
     last_output_s = np.mean([max(p.stat().st_mtime for p in r.iterdir()) for r in references]) - started
@@ -194,7 +194,7 @@ def test_sigterm_at_ten_moments_of_a_stand(tmp_path):
     for pair in (range(k, k + 2) for k in range(0, 10, 2)):
         procs = {}
         for k in pair:
-            procs[k] = (start(["stand", "--duration", "3", "--out", str(tmp_path / f"run{k}")], tmp_path,
+            procs[k] = (start(["stand", "--duration", "1.5", "--out", str(tmp_path / f"run{k}")], tmp_path,
                               from_exec=True), time.monotonic() + moments[k])
         for k in sorted(procs, key=lambda k: procs[k][1]):
             time.sleep(max(0.0, procs[k][1] - time.monotonic()))
