@@ -10,13 +10,10 @@ Physical invariants, on the retargeted plans of the embedded clip and Wilson's s
   point): the feed-forward's tests in tests/test_feedforward.py keep it;
 - the feed-forward's motion with ``correction_lowpass_hz`` is the source's plus the retarget's change
   low-passed: a change that is a step in one sample leaves accelerations below the plan's own;
-- a loaded heel lets the forefoot touch before flat (:func:`forefoot_contact_pitch`), and a heel
-  strike's planned roll then arrives there at rest (``forefoot_settle_s``), not at pitch 0.
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import replace
 
 import numpy as np
@@ -25,10 +22,9 @@ from replays import DT, PARAMS, SPEC, com_fn, plan_of, rig_model
 
 from gaitlab.errors import InputError
 from gaitlab.model.body import SIDES
-from gaitlab.model.foot_contact import forefoot_contact_pitch, sole_geometry
+from gaitlab.model.foot_contact import sole_geometry
 from gaitlab.motion.feedforward import feedforward, lowpass
 from gaitlab.motion.ground_reaction import ReactionModel, planned_reaction
-from gaitlab.motion.retarget.planted_feet import stance_pitch
 
 G = 9.81
 
@@ -97,30 +93,6 @@ def test_the_feed_forwards_motion_keeps_the_source_and_smooths_the_change():
     print(f"knee torque change from a 0.02 rad step: plain {np.abs(plain[:, 3]).max():.1f}, "
           f"smoothed {np.abs(smooth[:, 3]).max():.1f} N m")
     assert np.abs(smooth[:, 3]).max() < 0.25 * np.abs(plain[:, 3]).max()
-
-
-def test_a_loaded_heel_lets_the_forefoot_touch_before_flat():
-    pitch = forefoot_contact_pitch(SPEC, np.array([0.0, 500.0, 1000.0]), contact=PARAMS.contact)
-    assert pitch[0] == 0.0 and pitch[2] == pytest.approx(2 * pitch[1]) and pitch[1] < 0
-    # Wilson at body weight: F / (k L) with the heel sphere 0.08 m behind the mid-foot spheres, a few degrees
-    expected = -1000.0 / (PARAMS.contact.sphere_stiffness_n_m * 0.08) * 180 / math.pi
-    assert math.degrees(pitch[2]) == pytest.approx(expected, rel=0.2)
-
-
-def test_a_heel_strikes_roll_arrives_at_rest_where_the_forefoot_touches():
-    n = 400
-    source = np.concatenate([np.linspace(-0.4, 0.0, 80), np.zeros(n - 80)])  # toes up at heel strike, then flat
-    blend, rate = 50, 1.0 / (math.radians(300.0) * DT)
-    land = np.full(n, math.radians(-2.5))
-    plain = stance_pitch(source, math.radians(2.5), blend, rate)
-    landed = stance_pitch(source, math.radians(2.5), blend, rate, land, settle_samples=60)
-    touch_plain = int(np.argmax(plain >= land[0]))  # first sample at the forefoot's contact pitch
-    touch = int(np.argmax(landed >= land[0] - 1e-12))
-    rate_plain, rate_landed = np.gradient(plain, DT)[touch_plain], np.gradient(landed, DT)[touch]
-    print(f"pitch rate at the forefoot's contact: {math.degrees(rate_plain):.0f} -> "
-          f"{math.degrees(rate_landed):.1f} deg/s")
-    assert abs(rate_landed) < 0.05 * abs(rate_plain)
-    assert np.abs(landed[210:]).max() < 1e-12  # flat after settling (roll ≈ 143 samples, settle 60)
 
 
 def test_the_dynamics_shift_fades_out_as_the_load_is_shared(plan_and_com):

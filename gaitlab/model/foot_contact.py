@@ -179,21 +179,6 @@ def stance_foot_offset(spec: BodySpec, pitch_rad, normal_force_n, *, contact: Co
         foot_point_m=np.column_stack([x_foot, zero, zero]), toe_point_m=np.column_stack([x_toe, zero, zero]))
 
 
-def forefoot_contact_pitch(spec: BodySpec, heel_load_n, *, contact: ContactModel) -> np.ndarray:
-    """(N,) the pitch (rad, ≤ 0: toes up) at which a foot carried on its heel sphere brings its next spheres
-    to the ground.
-
-    The loaded heel sphere sinks ``F / k``, so the forefoot's spheres touch down before the foot is flat, at
-    ``−F / (k L)`` (``L`` from the heel sphere to the next foot sphere ahead of it): a foot that rolls to flat
-    with no angular velocity at pitch 0 still meets the ground at this pitch with the speed it has there
-    (measured on the development walk, subject body: 2.3° at 680 N, the mid-foot spheres landing at
-    0.18 m/s, 200 N each from their dampers at once, the run's 1.64 body-weight peak).
-    """
-    xs = sorted({site.offset_m[0] for site in sphere_sites(spec, "l") if not site.on_toe})
-    lever = xs[1] - xs[0] if len(xs) > 1 else spec.foot_length_m
-    return -np.clip(np.asarray(heel_load_n, float), 0.0, None) / (contact.sphere_stiffness_n_m * lever)
-
-
 def _tilted_sole(spec: BodySpec, pitch_rad: np.ndarray, normal_force_n: np.ndarray, contact_stiffness_n_m: float,
                  toe_stiffness_nm_rad: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """A rigid foot pitched ``pitch_rad`` (no rocker geometry) pressed on its spheres with ``normal_force_n``.
@@ -306,5 +291,5 @@ def sole_tilt(spec: BodySpec, cop_from_ankle_m, normal_force_n, *, contact: Cont
     return out * np.clip(force / grid_f[0], 0.0, 1.0)
 
 
-__all__ = ["BLEND_PITCH_RAD", "StanceFoot", "forefoot_contact_pitch", "loaded_spheres", "sole_geometry", "sole_tilt",
+__all__ = ["BLEND_PITCH_RAD", "StanceFoot", "loaded_spheres", "sole_geometry", "sole_tilt",
            "stance_foot_offset"]

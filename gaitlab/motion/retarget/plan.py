@@ -51,10 +51,6 @@ class RetargetParams:
         ``reference_weight_z_deg_per_mm`` vertically (a straight leg's reach sets the height within millimetres).
     leg_weight_by_load : 0–1, how much a stance leg's joint-angle rows are weighted by its load share
         (weight ``1 − a + a · share``: 0 all alike; 1 a foot that carries nothing does not count).
-    foot_smoothing_s : the loaded stance foot's ankle offset and toe angle are smoothed in time within each stance
-        by a Gaussian of this σ, s (0: none): the rockers' hand-overs take a few milliseconds in the model.
-    forefoot_settle_s : 0, or a heel strike's roll arrives at rest where the loaded heel lets the forefoot touch
-        (:func:`gaitlab.model.foot_contact.forefoot_contact_pitch`) and settles flat over this long, s.
     max_roll_rate_deg_s : a heel strike's roll to flat peaks at no more than this, deg/s (math.inf: as fast as the
         source's own foot; a run's, ``replay_setup.RUN_RETARGET``).
     leg_joint_weights : (6,) weights of a stance leg's joint-angle rows (hip yaw, roll, pitch, knee, ankle
@@ -83,8 +79,6 @@ class RetargetParams:
     reference_weight_deg_per_mm: float = 0.5
     reference_weight_z_deg_per_mm: float = 0.5
     leg_weight_by_load: float = 0.0
-    foot_smoothing_s: float = 0.0
-    forefoot_settle_s: float = 0.0
     max_roll_rate_deg_s: float = MAX_ROLL_RATE_DEG_S
     balance_spin: bool = False
     trunk_window_s: float = 10.0
@@ -101,7 +95,7 @@ class RetargetParams:
         for name in ("flat_below_deg", "reach_margin_m", "swing_clearance_m", "touchdown_speed_m_s",
                      "balance_weight_deg_per_m_s2", "reach_weight_rad_per_m", "trunk_lookahead_s",
                      "jerk_weight_deg_per_m_s3", "reference_weight_deg_per_mm", "reference_weight_z_deg_per_mm",
-                     "leg_weight_by_load", "foot_smoothing_s", "forefoot_settle_s"):
+                     "leg_weight_by_load"):
             if not (math.isfinite(getattr(self, name)) and getattr(self, name) >= 0):
                 raise InputError(f"retarget: {name} must be a non-negative number, got {getattr(self, name)!r}")
         if not (self.max_roll_rate_deg_s > 0):  # math.inf allowed: the source's own roll

@@ -10,22 +10,20 @@ the source's feet relative to the trunk. Units: m, s, rad, N.
 from __future__ import annotations
 
 import math
-from dataclasses import replace
 
 import numpy as np
 from scipy import ndimage
 from scipy.spatial.transform import Rotation
 
 from gaitlab.model.body import SIDES, BodySpec
-from gaitlab.model.foot_contact import forefoot_contact_pitch, loaded_spheres, stance_foot_offset
+from gaitlab.model.foot_contact import loaded_spheres, stance_foot_offset
 from gaitlab.model.ik import foot_pose
 from gaitlab.motion.retarget.plan import FLAT_FADE_S, SINK_SMOOTHING_S
 from gaitlab.rotations import pitch_matrices, rotate, yaw_matrices
 
 
 def stance_pitch(pitch_rad: np.ndarray, flat_below_rad: float, blend_samples: int,
-                  max_rate_samples: float, landing_pitch_rad: np.ndarray | None = None,
-                  settle_samples: int = 0) -> np.ndarray:
+                  max_rate_samples: float) -> np.ndarray:
     """A stance foot's pitch: the source's, flat from foot-flat to heel-off, faded in time.
 
     Foot-flat is the first sample within ``flat_below_rad`` of flat, heel-off the last; the
@@ -36,11 +34,6 @@ def stance_pitch(pitch_rad: np.ndarray, flat_below_rad: float, blend_samples: in
     least ``1.875 |pitch| × max_rate_samples`` samples (its peak rate then is 1 rad per
     ``max_rate_samples``): it arrives flat with no angular velocity, the forefoot does not
     slap. A stance that never comes within ``flat_below_rad`` keeps the source's pitch.
-
-    ``landing_pitch_rad`` (N,) ≤ 0, optional: where the loaded foot's forefoot meets the ground
-    (:func:`gaitlab.model.foot_contact.forefoot_contact_pitch`; the heel sphere sinks under the load): the
-    roll then arrives there at rest and settles to flat over ``settle_samples`` (a C2 fade) as the load
-    spreads over the sole, so the forefoot lands without speed.
     """
     p = np.asarray(pitch_rad, float)
     near = np.flatnonzero(np.abs(p) <= flat_below_rad)
@@ -62,11 +55,7 @@ def stance_pitch(pitch_rad: np.ndarray, flat_below_rad: float, blend_samples: in
         span = max(i_flat + half, int(np.ceil(1.875 * abs(p0) * max_rate_samples)))
         span = max(1, min(span, i_off - half))
         out = p * heel_off
-        land = 0.0 if landing_pitch_rad is None else float(np.clip(landing_pitch_rad[min(span, len(p) - 1)], p0, 0.0))
-        out[:span] = land + (p0 - land) * (1.0 - fade(idx[:span] / span))
-        if land < 0.0 and settle_samples > 0:
-            settle = idx[span:] - span
-            out[span:] += land * (1.0 - fade(settle / settle_samples))
+        out[:span] = p0 * (1.0 - fade(idx[:span] / span))
         return out
     foot_flat = fade((idx - (i_flat - half)) / (2 * half))
     return p * (1.0 - foot_flat * (1.0 - heel_off))
@@ -97,12 +86,9 @@ def stance_feet(spec, params, stances, yaw, pitch, force, flat_below, n, sagitta
             # (a segment frame is not a sole), so pitch is measured from the mid-stance median
             middle = slice(a + int(0.3 * (b - a)), max(a + int(0.6 * (b - a)), a + int(0.3 * (b - a)) + 1))
             sole_pitch = float(np.median(pitch[side][middle])) if b - a >= 10 else 0.0
-            landing = (forefoot_contact_pitch(spec, force[side][a:b], contact=params.contact)
-                       if params.forefoot_settle_s > 0 else None)
             pitch_out[side][a:b] = stance_pitch(pitch[side][a:b] - sole_pitch, flat_below,
                                                  int(round(FLAT_FADE_S / dt_s)),
-                                                 1.0 / (math.radians(params.max_roll_rate_deg_s) * dt_s), landing,
-                                                 int(round(params.forefoot_settle_s / dt_s)))
+                                                 1.0 / (math.radians(params.max_roll_rate_deg_s) * dt_s))
             flat = np.abs(pitch_out[side][a:b]) < 1e-9
             idx = np.flatnonzero(flat)
             if len(idx) > 1:
@@ -118,13 +104,6 @@ def stance_feet(spec, params, stances, yaw, pitch, force, flat_below, n, sagitta
                 spheres[a:b] = ndimage.uniform_filter1d(spheres[a:b], w, mode="nearest")
         foot = stance_foot_offset(spec, pitch_out[side], force[side], contact=params.contact,
                                   flat_progress=progress[side], spheres=spheres)
-        if params.foot_smoothing_s > 0:  # the rockers' hand-overs (the toe straightening as it unloads) in time
-            sigma = params.foot_smoothing_s / dt_s
-            offset, toe_angle = foot.ankle_offset_m.copy(), foot.toe_rad.copy()
-            for a, b in stances[side]:
-                offset[a:b] = ndimage.gaussian_filter1d(offset[a:b], sigma, axis=0, mode="nearest")
-                toe_angle[a:b] = ndimage.gaussian_filter1d(toe_angle[a:b], sigma, mode="nearest")
-            foot = replace(foot, ankle_offset_m=offset, toe_rad=toe_angle)
         feet[side] = foot
         offset_world[side] = rotate(yaw_matrices(heading[side]), foot.ankle_offset_m)
         toe[side] = foot.toe_rad
