@@ -2,7 +2,7 @@
 
 Everything is sent with ``send_columns`` (one call per entity, not one per step), on
 its own :class:`rerun.RecordingStream` saved by rerun's file sink to a temporary name beside
-the file, flushed after each entity (so at most one entity's columns wait in rerun's queue),
+the file (not flushed per entity: after a full disk stopped the sink, a flush never returned),
 then renamed: the file on disk is a complete recording (footer included, it passes ``rerun rrd
 verify``) or is not there. rerun's file sink only logs an OS error (a full disk) and stops,
 leaving a file without its footer: the footer (``RRF2FOOT`` at the end, :data:`FOOTER_MAGIC`)
