@@ -14,6 +14,10 @@ Its default numbers are written here and nowhere else (``tests/test_structure.py
   landing flat after a heel strike meets ``n c v`` over its spheres — measured on the embedded
   clip's foot-flat peaks: 3e3 → 1.73 BW, 2e3 → 1.53, 1e3 → 1.44 (the real walk: 1.39). 1e3 still
   loads a standing foot's spheres as the lever rule says (``tests/test_sim.py``).
+- **Heel** (the spheres whose ``switch`` is "heel": the rear sphere of each foot, its own link on a fixed
+  joint, as every sphere is): its own spring ``heel_stiffness_n_m`` and damper ``heel_damping_n_s_m``
+  (None: the other spheres'), a person's heel pad and shoe instead of a 2e5 N/m sphere
+  (docs/design.md, "A heel of its own"). The forefoot and toe keep the stiff spheres for push-off.
 - **Friction**: PyBullet's single Coulomb coefficient, 0.9 (the thesis's kinetic 0.8 and its
   0.1 m/s threshold cannot be expressed).
 - **Passive toe**: torque ``−k q − c q̇`` with k = 0.6 N·m/deg = 34.4 N·m/rad and
@@ -40,18 +44,42 @@ class ContactModel:
 
     sphere_stiffness_n_m: float = 2.0e5
     sphere_damping_n_s_m: float = 1.0e3
+    heel_stiffness_n_m: float | None = None
+    heel_damping_n_s_m: float | None = None
     friction: float = 0.9
     toe_stiffness_nm_rad: float = 0.6 * 180.0 / math.pi
     toe_damping_nm_s_rad: float = 0.025 * 180.0 / math.pi
     gravity_m_s2: float = STANDARD_GRAVITY_M_S2
 
     def __post_init__(self) -> None:
-        positive = ("sphere_stiffness_n_m", "sphere_damping_n_s_m", "friction", "gravity_m_s2")
+        positive = ("sphere_stiffness_n_m", "sphere_damping_n_s_m", "heel_stiffness_n_m", "heel_damping_n_s_m",
+                    "friction", "gravity_m_s2")
         for name, value in asdict(self).items():
+            if value is None and name.startswith("heel_"):
+                continue
             low_ok = value > 0 if name in positive else value >= 0
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or not low_ok:
                 bound = "a positive number" if name in positive else "a number >= 0"
-                raise InputError(f"contact model: {name} must be {bound}, got {value!r}")
+                none = " or None" if name.startswith("heel_") else ""
+                raise InputError(f"contact model: {name} must be {bound}{none}, got {value!r}")
+
+    @property
+    def heel_k_n_m(self) -> float:
+        """The heel sphere's stiffness, N/m (``heel_stiffness_n_m``, or the spheres' when None)."""
+        return self.sphere_stiffness_n_m if self.heel_stiffness_n_m is None else float(self.heel_stiffness_n_m)
+
+    @property
+    def heel_c_n_s_m(self) -> float:
+        """The heel sphere's damping, N·s/m (``heel_damping_n_s_m``, or the spheres' when None)."""
+        return self.sphere_damping_n_s_m if self.heel_damping_n_s_m is None else float(self.heel_damping_n_s_m)
+
+    def stiffness_n_m(self, heel: bool) -> float:
+        """One sphere's stiffness, N/m: the heel's if ``heel``, else the others'."""
+        return self.heel_k_n_m if heel else self.sphere_stiffness_n_m
+
+    def damping_n_s_m(self, heel: bool) -> float:
+        """One sphere's damping, N·s/m: the heel's if ``heel``, else the others'."""
+        return self.heel_c_n_s_m if heel else self.sphere_damping_n_s_m
 
     def to_dict(self) -> dict:
         return asdict(self)

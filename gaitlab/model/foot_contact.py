@@ -8,10 +8,11 @@ loaded foot against a rigid one (all in the foot's heading frame, x forward, z u
 - **rockers**: with the foot pitched toes-up (``pitch < 0``, heel strike) it rolls on its
   heel sphere; flat it stands on all its spheres; pitched heel-up (``pitch > 0``, push-off)
   it turns over the toe;
-- **the contact's give**: each contact sphere is a spring of ``contact.sphere_stiffness_n_m``, so a
-  load ``F`` sinks the foot by ``F / (n k)`` with ``n`` the spheres that carry it (one heel
-  sphere on the heel rocker, all of them flat, the toe link's on the toe rocker; blended
-  smoothly in pitch);
+- **the contact's give**: each contact sphere is a spring of ``contact.sphere_stiffness_n_m``, the
+  heel sphere one of its own (``contact.heel_k_n_m``), so a load ``F`` sinks the foot by ``F / K``
+  with ``K`` the stiffness of the spheres that carry it (:func:`loaded_stiffness`: the heel sphere's
+  ``k_heel`` on the heel rocker, ``k_heel + (n − 1) k`` flat, the toe link's ``n_toe k`` on the toe
+  rocker; blended smoothly in pitch);
 - **the passive toe**: on the toe rocker the toe link carries the load at its spheres,
   ``ℓ`` ahead of the toe joint, so the toe spring of stiffness ``k_toe`` bends to
   ``φ = min(pitch, F ℓ / k_toe)``. Heavily loaded, the toe lies flat (``φ = pitch``) holding
@@ -97,6 +98,26 @@ def loaded_spheres(spec: BodySpec, pitch_rad) -> np.ndarray:
     return heel_weight + (1.0 - heel_weight - toe_weight) * (g.n_foot + g.n_toe) + toe_weight * max(g.n_toe, 1)
 
 
+def loaded_stiffness(spec: BodySpec, pitch_rad, contact: ContactModel, spheres=None) -> np.ndarray:
+    """(N,) the stiffness (N/m) of the spheres that carry a foot's load at a pitch, in parallel.
+
+    ``spheres`` (N,) the loaded sphere count (default :func:`loaded_spheres`, possibly smoothed by
+    the caller): ``n`` spheres of stiffness ``k``, the heel's ``k_heel`` in place of one of them while
+    the heel is among them — always on the heel side (pitch <= 0: the load starts on the heel and
+    spreads forward), and on the toe side in the share ``(n − n_toe) / (n_all − n_toe)`` (the load
+    leaves the heel first). 1 sphere on the heel rocker: ``k_heel``; flat: ``k_heel + (n_all − 1) k``.
+    """
+    pitch = np.atleast_1d(np.asarray(pitch_rad, float))
+    n = loaded_spheres(spec, pitch) if spheres is None else np.asarray(spheres, float)
+    g = sole_landmarks(spec)
+    k, k_heel = contact.sphere_stiffness_n_m, contact.heel_k_n_m
+    if not any(s.switch == "heel" for s in spec.spheres) or k_heel == k:
+        return k * n
+    n_all = g.n_foot + g.n_toe
+    toe_side = np.clip((n - g.n_toe) / max(n_all - g.n_toe, 1), 0.0, 1.0)
+    return k * n + (k_heel - k) * np.where(pitch <= 0, 1.0, toe_side)
+
+
 def stance_foot_offset(spec: BodySpec, pitch_rad, normal_force_n, *, contact: ContactModel, flat_progress=None,
                        spheres=None) -> StanceFoot:
     """The loaded stance foot of the module docstring for given pitch and load.
@@ -106,7 +127,7 @@ def stance_foot_offset(spec: BodySpec, pitch_rad, normal_force_n, *, contact: Co
     spec : body (foot geometry and contact spheres), m.
     pitch_rad : (N,) foot pitch in its heading frame, rad; < 0 toes up, > 0 heel up.
     normal_force_n : (N,) the ground's normal force on this foot, N (>= 0).
-    contact : the ground contact (one sphere's stiffness, N/m; the passive toe's spring, N·m/rad).
+    contact : the ground contact (the spheres' and the heel's stiffness, N/m; the passive toe's spring, N·m/rad).
     flat_progress : (N,) 0–1, how far the centre of pressure has moved from the heel to
         the metatarsal heads on a flat foot (default: midfoot, 0.5).
     spheres : (N,) the loaded sphere count to sink the foot by (default :func:`loaded_spheres`;
@@ -116,15 +137,14 @@ def stance_foot_offset(spec: BodySpec, pitch_rad, normal_force_n, *, contact: Co
     -------
     :class:`StanceFoot`.
     """
-    contact_stiffness_n_m, toe_stiffness_nm_rad = contact.sphere_stiffness_n_m, contact.toe_stiffness_nm_rad
+    toe_stiffness_nm_rad = contact.toe_stiffness_nm_rad
     pitch = np.atleast_1d(np.asarray(pitch_rad, float))
     force = np.clip(np.broadcast_to(np.asarray(normal_force_n, float), pitch.shape), 0.0, None)
     g = sole_landmarks(spec)
     r, zc = spec.sphere_radius_m, g.center_z_m
     heel_weight = _smoothstep(-pitch / BLEND_PITCH_RAD)  # 1 on the heel rocker
     toe_weight = _smoothstep(pitch / BLEND_PITCH_RAD)  # 1 on the toe rocker
-    spheres = loaded_spheres(spec, pitch) if spheres is None else np.asarray(spheres, float)
-    sink = force / (contact_stiffness_n_m * spheres)
+    sink = force / loaded_stiffness(spec, pitch, contact, spheres)
 
     offset = np.zeros(pitch.shape + (3,))
     offset[:, 2] = -sink
@@ -180,10 +200,12 @@ def stance_foot_offset(spec: BodySpec, pitch_rad, normal_force_n, *, contact: Co
 
 
 def _tilted_sole(spec: BodySpec, pitch_rad: np.ndarray, normal_force_n: np.ndarray, contact_stiffness_n_m: float,
-                 toe_stiffness_nm_rad: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+                 toe_stiffness_nm_rad: float, heel_stiffness_n_m: float | None = None
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """A rigid foot pitched ``pitch_rad`` (no rocker geometry) pressed on its spheres with ``normal_force_n``.
 
-    Each sphere is a one-sided spring ``contact_stiffness_n_m`` (N/m); the toe link hangs on its
+    Each sphere is a one-sided spring ``contact_stiffness_n_m`` (N/m; the heel sphere
+    ``heel_stiffness_n_m``, None: the same); the toe link hangs on its
     spring ``toe_stiffness_nm_rad`` (N·m/rad) and bends up by ``φ`` until it holds its spheres'
     moment about the toe joint. Solved by bisection on the ankle height, then on the toe angle.
     Returns (centre of pressure x forward of the ankle, m; ankle height above the ground, m;
@@ -193,6 +215,8 @@ def _tilted_sole(spec: BodySpec, pitch_rad: np.ndarray, normal_force_n: np.ndarr
     r, zc = spec.sphere_radius_m, g.center_z_m
     sites = sphere_sites(spec, "l")  # x forward of the ankle (foot) or of the toe joint (toe link)
     foot_x = np.array([site.offset_m[0] for site in sites if not site.on_toe])
+    foot_k = np.array([heel_stiffness_n_m if site.heel and heel_stiffness_n_m is not None else contact_stiffness_n_m
+                       for site in sites if not site.on_toe])
     toe_x = np.array([site.offset_m[0] for site in sites if site.on_toe])
     p, f = np.broadcast_arrays(np.asarray(pitch_rad, float), np.asarray(normal_force_n, float))
     s_, c_ = np.sin(p)[..., None], np.cos(p)[..., None]
@@ -215,7 +239,7 @@ def _tilted_sole(spec: BodySpec, pitch_rad: np.ndarray, normal_force_n: np.ndarr
 
     def forces(h):
         depth = r - (h[..., None] - foot_x * s_ + zc * c_)
-        ff = contact_stiffness_n_m * np.clip(depth, 0.0, None)
+        ff = foot_k * np.clip(depth, 0.0, None)
         phi = solve_toe(h) if len(toe_x) and toe_stiffness_nm_rad > 0 else np.zeros(p.shape)
         ft, alpha = toe_forces(h, phi) if len(toe_x) else (np.zeros(p.shape + (0,)), p[..., None])
         return ff, ft, alpha, phi
@@ -237,12 +261,13 @@ def _tilted_sole(spec: BodySpec, pitch_rad: np.ndarray, normal_force_n: np.ndarr
 
 @lru_cache(maxsize=16)
 def _tilt_table(spec: BodySpec, contact_stiffness_n_m: float, toe_stiffness_nm_rad: float,
-                max_tilt_rad: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+                max_tilt_rad: float, heel_stiffness_n_m: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """:func:`sole_tilt`'s table, computed once per body and contact (a walk's plan asks for it four times):
     (pitches (121,) rad, loads (40,) N, the centre of pressure x forward of the ankle (40, 121) m), read-only."""
     grid_p = np.linspace(-max_tilt_rad, max_tilt_rad, 121)
     grid_f = np.geomspace(20.0, 3000.0, 40)
-    table, _, _ = _tilted_sole(spec, grid_p[None, :], grid_f[:, None], contact_stiffness_n_m, toe_stiffness_nm_rad)
+    table, _, _ = _tilted_sole(spec, grid_p[None, :], grid_f[:, None], contact_stiffness_n_m, toe_stiffness_nm_rad,
+                               heel_stiffness_n_m)
     for array in (grid_p, grid_f, table):
         array.setflags(write=False)
     return grid_p, grid_f, table
@@ -254,7 +279,7 @@ def sole_tilt(spec: BodySpec, cop_from_ankle_m, normal_force_n, *, contact: Cont
 
     A flat foot on its springy spheres carries its load at their centroid; to carry it at
     ``cop_from_ankle_m`` (m forward of the ankle centre) with ``normal_force_n`` (N) it must
-    tilt: toes up to put it on the heel (all of it on the heel sphere: ``F / k`` deep there,
+    tilt: toes up to put it on the heel (all of it on the heel sphere: ``F / k_heel`` deep there,
     the forefoot just off the ground, ≈ 4° at body weight), heel up to put it on the
     metatarsals and the toe. Between, the pitch is the one whose sphere loads
     (:func:`_tilted_sole`) have their centre at the point; a point beyond what a pitch within
@@ -267,7 +292,8 @@ def sole_tilt(spec: BodySpec, cop_from_ankle_m, normal_force_n, *, contact: Cont
     cop = np.atleast_1d(np.asarray(cop_from_ankle_m, float))
     force = np.broadcast_to(np.asarray(normal_force_n, float), cop.shape)
     grid_p, grid_f, table = _tilt_table(spec, float(contact.sphere_stiffness_n_m),
-                                        float(contact.toe_stiffness_nm_rad), float(max_tilt_rad))
+                                        float(contact.toe_stiffness_nm_rad), float(max_tilt_rad),
+                                        float(contact.heel_k_n_m))
     out = np.zeros(cop.shape)
     level = np.interp(np.clip(force, grid_f[0], grid_f[-1]), grid_f, np.arange(len(grid_f)))
     below = np.clip(np.floor(level).astype(int), 0, len(grid_f) - 2)
@@ -291,5 +317,5 @@ def sole_tilt(spec: BodySpec, cop_from_ankle_m, normal_force_n, *, contact: Cont
     return out * np.clip(force / grid_f[0], 0.0, 1.0)
 
 
-__all__ = ["BLEND_PITCH_RAD", "StanceFoot", "loaded_spheres", "sole_geometry", "sole_tilt",
+__all__ = ["BLEND_PITCH_RAD", "StanceFoot", "loaded_spheres", "loaded_stiffness", "sole_geometry", "sole_tilt",
            "stance_foot_offset"]

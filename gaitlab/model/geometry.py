@@ -124,6 +124,11 @@ class SphereSite:
     switch: str
     on_toe: bool
 
+    @property
+    def heel(self) -> bool:
+        """The heel sphere (the "heel" switch): its contact is the heel's (``ContactModel.heel_stiffness_n_m``)."""
+        return self.switch == "heel"
+
 
 def sphere_sites(spec: BodySpec, side: str | None = None) -> tuple[SphereSite, ...]:
     """The contact spheres' sites, both sides (left's spheres then right's, each in ``spec.spheres``

@@ -76,12 +76,19 @@ def connect(gravity_m_s2: float, dt_s: float, solver_iterations: int, friction: 
     return c, plane
 
 
-def configure_body(client: int, robot: int, sphere_links, contact, passive_joints, joints, links) -> None:
-    """The contact spheres' friction, stiffness and damping (``contact``, a ContactModel); PyBullet's default
-    velocity motors off on the ``passive_joints`` (toes, rig); no artificial damping on any joint or link."""
+def configure_body(client: int, robot: int, sphere_links, contact, passive_joints, joints, links,
+                   heel_links=()) -> None:
+    """The contact spheres' friction, stiffness and damping (``contact``, a ContactModel; the links in
+    ``heel_links`` get the heel's); PyBullet's default velocity motors off on the ``passive_joints`` (toes, rig);
+    no artificial damping on any joint or link.
+
+    Each sphere is its own link (a fixed joint to the foot or toe; ``loadURDF`` without
+    ``URDF_MERGE_FIXED_LINKS`` keeps it), so each has its own contact stiffness and damping."""
+    heel = set(heel_links)
     for li in sphere_links:
-        pb.changeDynamics(robot, li, lateralFriction=contact.friction, contactStiffness=contact.sphere_stiffness_n_m,
-                          contactDamping=contact.sphere_damping_n_s_m, physicsClientId=client)
+        pb.changeDynamics(robot, li, lateralFriction=contact.friction,
+                          contactStiffness=contact.stiffness_n_m(li in heel),
+                          contactDamping=contact.damping_n_s_m(li in heel), physicsClientId=client)
     pb.setJointMotorControlArray(robot, list(passive_joints), pb.VELOCITY_CONTROL, forces=[0.0] * len(passive_joints),
                                  physicsClientId=client)
     for j in list(joints) + list(passive_joints):
@@ -99,6 +106,12 @@ def name_indices(client: int, robot: int) -> tuple[dict, dict]:
         joint_index[info[1].decode()] = i  # [1] joint name
         link_index[info[12].decode()] = i  # [12] child link name
     return joint_index, link_index
+
+
+def contact_stiffness_and_damping(client: int, robot: int, links) -> np.ndarray:
+    """(L, 2) each link's contact stiffness, N/m, and damping, N·s/m, as PyBullet has them (−1: not set)."""
+    infos = [pb.getDynamicsInfo(robot, li, physicsClientId=client) for li in links]  # [8] damping, [9] stiffness
+    return np.array([(i[9], i[8]) for i in infos], float)
 
 
 def masses_and_inertias(client: int, robot: int, links) -> tuple[np.ndarray, np.ndarray]:
@@ -274,7 +287,8 @@ def read_contacts(points, sphere_column: dict, log, k: int) -> float:
     return deepest
 
 
-__all__ = ["StateLayout", "configure_body", "connect", "inertia_about_axis_y", "joint_space_inertia", "link_positions",
+__all__ = ["StateLayout", "configure_body", "connect", "contact_stiffness_and_damping", "inertia_about_axis_y",
+           "joint_space_inertia", "link_positions",
            "masses_and_inertias", "name_indices", "pb", "place_trunk", "read_contacts", "read_state",
            "set_joint_positions",
            "set_velocities", "trunk_com_position", "trunk_origin"]

@@ -31,9 +31,8 @@ from gaitlab.sim.params import (FaultLimits, Servo, SimParams, TrunkPush, check_
                                 torque_limits_nm)
 from gaitlab.sim.profiling import timed_parts
 from gaitlab.sim.engine import (StateLayout, configure_body, connect, inertia_about_axis_y, joint_space_inertia,
-                                link_positions,
-                                masses_and_inertias, name_indices, pb, place_trunk, read_state, set_joint_positions,
-                                set_velocities, trunk_com_position, trunk_origin)
+                                link_positions, masses_and_inertias, name_indices, pb, place_trunk, read_state,
+                                set_joint_positions, set_velocities, trunk_com_position, trunk_origin)
 from gaitlab.sim.simlog import SimLog, derive_sphere_columns
 
 
@@ -90,7 +89,8 @@ class Simulator:
     def _configure(self) -> None:
         c, p = self.client, self.params
         passive = self.toes + ([self.joint_index[j] for j in RIG_JOINTS] if self.rig else [])
-        configure_body(c, self.robot, self.sphere_links, p.contact, passive, self.all_joints, self.body_links)
+        configure_body(c, self.robot, self.sphere_links, p.contact, passive, self.all_joints, self.body_links,
+                       heel_links=[li for li, site in zip(self.sphere_links, self.sphere_sites) if site.heel])
         if self.rig:
             self.mount = self.joint_index[RIG_MOUNT_JOINT]
             pb.enableJointForceTorqueSensor(self.robot, self.mount, True, physicsClientId=c)
