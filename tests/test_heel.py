@@ -6,10 +6,14 @@
   linear spring-damper of that link's k and c predicts (peak and 10 ms after touching within 5 % for the heel,
   20 % for a stiff sphere, the 1 ms step's own error), and settles ``m g / k`` deep (within 5 %): the heel
   and a stiff sphere each by their own law;
-- the loaded-foot model sinks a foot on its heel by ``F / k_heel`` and a flat foot by ``F / (k_heel + 7 k)``.
+- the loaded-foot model sinks a foot on its heel by ``F / k_heel`` and a flat foot by ``F / (k_heel + 7 k)``;
+- a rounded heel (``BodySpec.heel_radius_m``) keeps its bottom on the sole when flat, is written to the URDF, and
+  the loaded-foot model rolls it without slip (its centre R above the ground, moved R per radian of roll).
 """
 
 from __future__ import annotations
+
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -19,6 +23,9 @@ from gaitlab.experiments import urdf_for
 from gaitlab.model import preset
 from gaitlab.model.contact import ContactModel
 from gaitlab.model.foot_contact import loaded_stiffness, stance_foot_offset
+from gaitlab.model.geometry import sphere_sites
+from gaitlab.model.urdf import urdf_text
+from gaitlab.rotations import pitch_matrices
 from gaitlab.sim.engine import configure_body, connect, contact_stiffness_and_damping, pb
 from gaitlab.sim.params import SimParams
 from gaitlab.sim.simulator import Simulator
@@ -111,3 +118,35 @@ def test_the_loaded_foot_model_sinks_by_the_heels_own_spring():
     # without a heel of its own the model is the spheres' alike
     np.testing.assert_allclose(loaded_stiffness(spec, [-0.2, 0.0, 0.2], ContactModel()),
                                [k, 8 * k, 3 * k], rtol=1e-6)
+
+
+ROUND = replace(preset("wilson"), heel_radius_m=0.15)
+
+
+def test_a_rounded_heel_keeps_its_bottom_on_the_sole_and_is_written_to_the_urdf():
+    sites = sphere_sites(ROUND, "l")
+    foot = [s for s in sites if not s.on_toe]
+    # flat: every foot sphere's bottom on the sole plane (ankle_height_m below the ankle)
+    bottoms = [s.offset_m[2] - s.radius_m for s in foot]
+    np.testing.assert_allclose(bottoms, -ROUND.ankle_height_m, atol=1e-12)
+    heel = next(s for s in sites if s.heel)
+    assert heel.radius_m == 0.15
+    assert f'<sphere radius="{heel.radius_m:.9g}"/>' in urdf_text(ROUND).split(f'<link name="{heel.link}">')[1]
+
+
+@pytest.mark.parametrize("pitch_deg", [-25.0, -10.0, -3.0])
+def test_the_loaded_foot_model_rolls_the_rounded_heel_without_slip(pitch_deg):
+    pitch = np.radians(pitch_deg)
+    foot = stance_foot_offset(ROUND, [pitch], [0.0], contact=HEEL)
+    ankle = np.array([0.0, 0.0, ROUND.ankle_height_m]) + foot.ankle_offset_m[0]
+    rot = pitch_matrices(np.array([pitch]))[0]
+    sites = [s for s in sphere_sites(ROUND, "l") if not s.on_toe]
+    heel = next(s for s in sites if s.heel)
+    centre = ankle + rot @ np.array(heel.offset_m)
+    # the heel touches the ground, its centre moved R per radian of roll (rolling without slip), the rest above
+    assert centre[2] == pytest.approx(heel.radius_m, abs=1e-9)
+    assert centre[0] == pytest.approx(heel.offset_m[0] + heel.radius_m * pitch, abs=1e-9)
+    others = [ankle[2] + (rot @ np.array(s.offset_m))[2] - s.radius_m for s in sites if not s.heel]
+    assert min(others) > 0.0
+    # the load acts under the heel's centre: (R − r) sin θ further back than a small heel's at θ toes up
+    assert foot.foot_point_m[0, 0] == pytest.approx(centre[0], abs=1e-9)

@@ -180,6 +180,11 @@ class BodySpec:
     from a model (:mod:`gaitlab.model.osim`): pairs (link name from :data:`INERTIAL_LINKS`,
     :class:`LinkInertial`); empty (the presets) keeps the derivation. A trunk inertial's CoM
     height must equal ``trunk_com_height_m``.
+
+    ``heel_radius_m`` (None: ``sphere_radius_m``): the heel sphere's radius, a rounded heel; its
+    bottom stays on the sole (its centre ``heel_radius_m − sphere_radius_m`` above the others'), so a
+    foot pitched toes up by ``θ`` touches ``(R − r) sin θ`` further back and rolls its contact forward
+    ``R`` per radian (docs/design.md, "A heel of its own").
     """
 
     name: str
@@ -203,6 +208,7 @@ class BodySpec:
     left: LegMasses = field(default_factory=lambda: WILSON_LEG)
     right: LegMasses = field(default_factory=lambda: WILSON_LEG)
     spheres: tuple[ContactSphere, ...] = DEFAULT_SPHERES
+    heel_radius_m: float | None = None
     inertials: tuple[tuple[str, LinkInertial], ...] = ()
 
     def __post_init__(self) -> None:
@@ -218,6 +224,11 @@ class BodySpec:
                     raise InputError(f"body spec {self.name!r}: {side} {seg} mass must be > 0 kg, got {value!r}")
         if self.sphere_radius_m >= self.ankle_height_m:
             raise InputError("body spec: sphere_radius_m must be smaller than ankle_height_m")
+        heel = self.heel_radius_m
+        if heel is not None and not (isinstance(heel, (int, float)) and math.isfinite(heel)
+                                     and self.sphere_radius_m <= heel <= 1.0):
+            raise InputError(f"body spec {self.name!r}: heel_radius_m must be None or a number from sphere_radius_m "
+                             f"({self.sphere_radius_m:g} m) to 1 m, got {heel!r}")
         names = [name for name, _ in self.inertials]
         bad = [n for n in names if n not in INERTIAL_LINKS or names.count(n) > 1]
         if bad:

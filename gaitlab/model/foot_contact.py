@@ -149,12 +149,13 @@ def stance_foot_offset(spec: BodySpec, pitch_rad, normal_force_n, *, contact: Co
     offset = np.zeros(pitch.shape + (3,))
     offset[:, 2] = -sink
     toe_rad = np.zeros_like(pitch)
-    # heel rocker: the heel sphere rolls without slip
-    heel = np.array([g.heel_x_m, 0.0, zc])
+    # heel rocker: the heel sphere (radius R, its centre R − r above the others') rolls without slip
+    big_r = g.heel_radius_m
+    heel = np.array([g.heel_x_m, 0.0, zc + big_r - r])
     on_heel = pitch < 0
     if on_heel.any():
         p = pitch[on_heel]
-        offset[on_heel] += heel + np.column_stack([r * p, 0 * p, 0 * p]) - rotate(pitch_matrices(p), heel)
+        offset[on_heel] += heel + np.column_stack([big_r * p, 0 * p, 0 * p]) - rotate(pitch_matrices(p), heel)
     # toe rocker: the toe bends to phi = min(pitch, F l / k_toe), the toe spheres roll
     on_toe = pitch > 0
     lever = g.toe_lever_m
@@ -182,7 +183,7 @@ def stance_foot_offset(spec: BodySpec, pitch_rad, normal_force_n, *, contact: Co
     # where the load acts (ground points relative to the foothold's ground point)
     progress = 0.5 if flat_progress is None else np.clip(np.asarray(flat_progress, float), 0.0, 1.0)
     x_flat = g.heel_x_m + (g.met_x_m - g.heel_x_m) * progress
-    x_heel = g.heel_x_m + r * np.minimum(pitch, 0.0)
+    x_heel = g.heel_x_m + big_r * np.minimum(pitch, 0.0)
     x_foot = np.where(on_heel, heel_weight * x_heel + (1 - heel_weight) * x_flat, x_flat)
     x_foot = np.where(on_toe, (1 - toe_weight) * x_flat + toe_weight * g.met_x_m, x_foot)
     # the toe link's share: what its spring holds at its spheres, all of it once the toe straightens
@@ -215,8 +216,11 @@ def _tilted_sole(spec: BodySpec, pitch_rad: np.ndarray, normal_force_n: np.ndarr
     r, zc = spec.sphere_radius_m, g.center_z_m
     sites = sphere_sites(spec, "l")  # x forward of the ankle (foot) or of the toe joint (toe link)
     foot_x = np.array([site.offset_m[0] for site in sites if not site.on_toe])
+    foot = [site for site in sites if not site.on_toe]
     foot_k = np.array([heel_stiffness_n_m if site.heel and heel_stiffness_n_m is not None else contact_stiffness_n_m
-                       for site in sites if not site.on_toe])
+                       for site in foot])
+    foot_r = np.array([site.radius_m for site in foot])  # the heel's may be larger, its centre higher
+    foot_z = np.array([site.offset_m[2] for site in foot])
     toe_x = np.array([site.offset_m[0] for site in sites if site.on_toe])
     p, f = np.broadcast_arrays(np.asarray(pitch_rad, float), np.asarray(normal_force_n, float))
     s_, c_ = np.sin(p)[..., None], np.cos(p)[..., None]
@@ -238,7 +242,7 @@ def _tilted_sole(spec: BodySpec, pitch_rad: np.ndarray, normal_force_n: np.ndarr
         return 0.5 * (lo + hi)
 
     def forces(h):
-        depth = r - (h[..., None] - foot_x * s_ + zc * c_)
+        depth = foot_r - (h[..., None] - foot_x * s_ + foot_z * c_)
         ff = foot_k * np.clip(depth, 0.0, None)
         phi = solve_toe(h) if len(toe_x) and toe_stiffness_nm_rad > 0 else np.zeros(p.shape)
         ft, alpha = toe_forces(h, phi) if len(toe_x) else (np.zeros(p.shape + (0,)), p[..., None])
@@ -252,7 +256,7 @@ def _tilted_sole(spec: BodySpec, pitch_rad: np.ndarray, normal_force_n: np.ndarr
         lo, hi = np.where(heavy, h, lo), np.where(heavy, hi, h)
     h = 0.5 * (lo + hi)
     ff, ft, alpha, phi = forces(h)
-    x_foot = foot_x * c_ + zc * s_
+    x_foot = foot_x * c_ + foot_z * s_
     x_toe = joint_x * c_[..., 0] + zc * s_[..., 0]
     x_toe = x_toe[..., None] + toe_x * np.cos(alpha)
     total = np.maximum(ff.sum(-1) + ft.sum(-1), 1e-9)

@@ -133,17 +133,24 @@ class SphereSite:
 def sphere_sites(spec: BodySpec, side: str | None = None) -> tuple[SphereSite, ...]:
     """The contact spheres' sites, both sides (left's spheres then right's, each in ``spec.spheres``
     order: the simulator's sphere columns) or one ``side``."""
-    zc = spec.sphere_center_z_m
+    zc, r = spec.sphere_center_z_m, spec.sphere_radius_m
+    heel_r = heel_radius_m(spec)
     out = []
     for s in (SIDES if side is None else (side,)):
         medial = medial_sign(s)
         for sp in spec.spheres:
+            radius = heel_r if sp.switch == "heel" and not sp.on_toe else r
             out.append(SphereSite(
                 side=s, name=sp.name, link=sphere_link_name(s, sp.name),
                 parent=f"{s}_toe_link" if sp.on_toe else f"{s}_foot",
-                offset_m=(sp.x_m, medial * sp.medial_m, 0.0 if sp.on_toe else zc),
-                radius_m=spec.sphere_radius_m, switch=sp.switch, on_toe=sp.on_toe))
+                offset_m=(sp.x_m, medial * sp.medial_m, 0.0 if sp.on_toe else zc + radius - r),
+                radius_m=radius, switch=sp.switch, on_toe=sp.on_toe))
     return tuple(out)
+
+
+def heel_radius_m(spec: BodySpec) -> float:
+    """The heel sphere's radius (``spec.heel_radius_m``, or the spheres' when None), m."""
+    return spec.sphere_radius_m if spec.heel_radius_m is None else float(spec.heel_radius_m)
 
 
 def lumped_link_inertials(spec: BodySpec, side: str) -> tuple[np.ndarray, np.ndarray]:
@@ -174,6 +181,7 @@ class SoleLandmarks:
     toe_lever_m : mean toe-sphere x forward of the toe joint (half the toe without them).
     center_z_m : the foot spheres' centres below the ankle centre (negative).
     n_foot, n_toe : contact spheres on the foot and on the toe link.
+    heel_radius_m : the heel sphere's radius (its centre ``heel_radius_m − r`` above ``center_z_m``).
     """
 
     heel_x_m: float
@@ -184,6 +192,7 @@ class SoleLandmarks:
     center_z_m: float
     n_foot: int
     n_toe: int
+    heel_radius_m: float
 
 
 def sole_landmarks(spec: BodySpec) -> SoleLandmarks:
@@ -199,10 +208,11 @@ def sole_landmarks(spec: BodySpec) -> SoleLandmarks:
         toe_lever_m=float(np.mean([s.x_m for s in toe_spheres])) if toe_spheres else spec.toe_length_m / 2,
         center_z_m=spec.sphere_center_z_m,
         n_foot=len(spec.spheres) - len(toe_spheres), n_toe=len(toe_spheres),
+        heel_radius_m=heel_radius_m(spec) if heel is not None else spec.sphere_radius_m,
     )
 
 
 __all__ = ["BODY_LINKS", "CONNECTOR_RADIUS_M", "JOINT_CHILD_LINK", "LEG_LINKS", "SPHERE_MASS_KG", "Shape",
            "SoleLandmarks", "SphereSite",
-           "joint_origins_m", "link_coms_m", "link_shapes", "lumped_link_inertials", "medial_sign",
+           "heel_radius_m", "joint_origins_m", "link_coms_m", "link_shapes", "lumped_link_inertials", "medial_sign",
            "sole_landmarks", "sphere_link_name", "sphere_sites"]

@@ -42,7 +42,8 @@ The mapping (each rule is also written into ``SubjectBody.provenance``):
   (about 1° in the development models); the other links keep the model's orientation.
 - contact spheres: Wilson's eight per foot, their fore-aft places scaled with the heel, the
   forefoot and the toe and their medial offsets with the foot width; radius 0.01 m × H / 1.75 m
-  (as :func:`gaitlab.model.body.anthropometric`). Visual sizes (trunk box, limb radii) follow H.
+  (as :func:`gaitlab.model.body.anthropometric`), the heel's 0.15 m × H / 1.75 m (a shod heel's roll,
+  docs/design.md "A heel of its own"). Visual sizes (trunk box, limb radii) follow H.
 
 Units: m, kg, kg·m².
 """
@@ -320,9 +321,8 @@ def read_subject(path: str | Path, *, trunk_pose_rad: Mapping[str, float] | None
         trunk_mass_kg=trunk_m, trunk_com_height_m=float(trunk_c[2]),
         thigh_com_fraction=com_fraction["thigh"], shank_com_fraction=com_fraction["shank"],
         thigh_radius_m=0.06 * scale, shank_radius_m=0.045 * scale, left=legs["l"][1], right=legs["r"][1],
-        spheres=_scaled_spheres(mean, foot_width), inertials=tuple(inertials.items())))
-    provenance = _provenance(model, q, pose, leg_coords, group, side_values, spec, height, trunk_bodies,
-                             mass_kg)
+        spheres=_scaled_spheres(mean, foot_width), heel_radius_m=0.15 * scale, inertials=tuple(inertials.items())))
+    provenance = _provenance(model, q, pose, leg_coords, group, side_values, spec, height, trunk_bodies, mass_kg)
     return SubjectBody(spec=spec, mass_kg=mass_kg, family=_family(model), source=path, provenance=provenance,
                        upper_body=_upper_body(model, poses, trunk_bodies, origin))
 
@@ -376,6 +376,7 @@ def _provenance(model, q, pose, leg_coords, group, side_values, spec, height, tr
         "stature_estimate_m": {"value": _rounded(height), "rule": "(thigh + shank) / (0.245 + 0.246), Winter"},
         "foot_width_m": {"value": _rounded(spec.foot_width_m), "rule": "Winter 0.055 H (not in the model)"},
         "sphere_radius_m": {"value": _rounded(spec.sphere_radius_m), "rule": "0.01 m x H / 1.75 m"},
+        "heel_radius_m": {"value": _rounded(spec.heel_radius_m), "rule": "0.15 m x H / 1.75 m (a shod heel's roll)"},
         "visual_only": "trunk_length_m = 0.470 H, trunk_depth_m, thigh/shank radii = Wilson's x H / 1.75 m",
         "trunk": {"bodies": trunk_bodies, "mass_kg": _rounded(spec.trunk_mass_kg),
                   "com_m": _rounded(spec.link_inertial("trunk").com_m),

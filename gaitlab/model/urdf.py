@@ -161,8 +161,9 @@ def _leg(spec: BodySpec, side: str) -> str:
                      _shape_visual(shapes["toe_link"], FOOT)))
     for site in sphere_sites(spec, side):
         out.append(_joint(f"{site.link}_fixed", "fixed", site.parent, site.link, site.offset_m))
-        out.append(_link(site.link, SPHERE_MASS_KG, (0, 0, 0), _sphere_inertia(SPHERE_MASS_KG, r),
-                         _visual("sphere", (r,), (0, 0, 0), SPHERE), _collision("sphere", (r,), (0, 0, 0))))
+        rs = site.radius_m
+        out.append(_link(site.link, SPHERE_MASS_KG, (0, 0, 0), _sphere_inertia(SPHERE_MASS_KG, rs),
+                         _visual("sphere", (rs,), (0, 0, 0), SPHERE), _collision("sphere", (rs,), (0, 0, 0))))
     return "".join(out)
 
 

@@ -185,7 +185,8 @@ class SimLog:
 
 
 def derive_sphere_columns(log: SimLog, parent_columns, offsets_m: np.ndarray,
-                          trunk_com_in_trunk_m: np.ndarray | None = None, chunk: int = 4096) -> None:
+                          trunk_com_in_trunk_m: np.ndarray | None = None, chunk: int = 4096,
+                          radii_m=None) -> None:
     """Columns derived after a run's loop: base link frame, sphere centres, free-sphere points.
 
     ``parent_columns`` (S,): each sphere's parent link column in the log; ``offsets_m`` (S, 3):
@@ -194,7 +195,8 @@ def derive_sphere_columns(log: SimLog, parent_columns, offsets_m: np.ndarray,
     reports its CoM frame): the frame is then the CoM less this offset. Sets
     ``meta["max_penetration_m"]``, the deepest sphere bottom below the ground, m. Done in chunks of
     ``chunk`` rows so long runs need no large temporaries. Rows whose state is not finite (a
-    diverged last step) get NaN.
+    diverged last step) get NaN. ``radii_m`` (S,): each sphere's radius (a rounded heel's may be larger),
+    m; None: ``log.sphere_radius_m`` for all.
     """
     cols = np.array(parent_columns)
     deepest = -np.inf
@@ -221,7 +223,7 @@ def derive_sphere_columns(log: SimLog, parent_columns, offsets_m: np.ndarray,
         contact = log.sphere_contact_position_in_world_m[a:b]
         contact[free] = centres[free]
         contact[free, 2] = 0.0  # a free sphere's point: its centre's ground projection
-        depth = log.sphere_radius_m - centres[..., 2]
+        depth = (log.sphere_radius_m if radii_m is None else np.asarray(radii_m, float)) - centres[..., 2]
         if np.isfinite(depth).any():
             deepest = max(deepest, float(np.nanmax(depth)))
     log.meta["max_penetration_m"] = deepest if np.isfinite(deepest) else 0.0

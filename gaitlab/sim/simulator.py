@@ -150,8 +150,8 @@ class Simulator:
         set_joint_positions(self.layout, np.asarray(q_actuated_rad, float), toe_rad)
         place_trunk(self.layout, np.array([trunk_xy_m[0], trunk_xy_m[1], 0.0]))
         if trunk_height_m is None:
-            lowest = link_positions(self.layout, self.sphere_links, frames=True)[:, 2].min() - self.spec.sphere_radius_m
-            trunk_height_m = -lowest + clearance_m
+            centres = link_positions(self.layout, self.sphere_links, frames=True)[:, 2]
+            trunk_height_m = -(centres - np.array([site.radius_m for site in self.sphere_sites])).min() + clearance_m
         place_trunk(self.layout, np.array([trunk_xy_m[0], trunk_xy_m[1], trunk_height_m]))
         return float(trunk_height_m)
 
@@ -393,8 +393,8 @@ class Simulator:
 
     def _post_process(self, log: SimLog) -> None:
         """The columns derived after the loop (:func:`gaitlab.sim.simlog.derive_sphere_columns`)."""
-        h = self._trunk_com_offset if self.trunk_is_base else None
-        derive_sphere_columns(log, self._sphere_parent_col, self._sphere_offset, h)
+        derive_sphere_columns(log, self._sphere_parent_col, self._sphere_offset, self._trunk_com_offset
+                              if self.trunk_is_base else None, radii_m=[site.radius_m for site in self.sphere_sites])
 
 
 __all__ = ["Simulator"]

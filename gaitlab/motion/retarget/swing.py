@@ -61,12 +61,12 @@ def lowest_point_m(spec: BodySpec, side: str, q_leg: np.ndarray, trunk: np.ndarr
     z_foot, z_toe = [], []
     for site in sphere_sites(spec, side):
         link = 6 if site.on_toe else 5
-        z = positions[:, link, 2] + rotate(rotations[:, link], np.array(site.offset_m))[:, 2]
+        z = positions[:, link, 2] + rotate(rotations[:, link], np.array(site.offset_m))[:, 2] - site.radius_m
         (z_toe if site.on_toe else z_foot).append(z)
     low = np.min(z_foot, axis=0)
     if z_toe:
         low = np.where(include_toe, np.minimum(low, np.min(z_toe, axis=0)), low)
-    return low - spec.sphere_radius_m
+    return low
 
 
 def swing_lift(spec, legs, t, stance, ankle_rel, rotation_rel, trunk, dt_s, params):
