@@ -19,6 +19,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
+from gaitlab.errors import InputError
 from gaitlab.experiments import urdf_for
 from gaitlab.model import preset
 from gaitlab.model.contact import ContactModel
@@ -150,3 +151,16 @@ def test_the_loaded_foot_model_rolls_the_rounded_heel_without_slip(pitch_deg):
     assert min(others) > 0.0
     # the load acts under the heel's centre: (R − r) sin θ further back than a small heel's at θ toes up
     assert foot.foot_point_m[0, 0] == pytest.approx(centre[0], abs=1e-9)
+
+
+@pytest.mark.parametrize("field, value", [("heel_stiffness_n_m", -5e4), ("heel_damping_n_s_m", 0.0),
+                                          ("heel_stiffness_n_m", float("nan"))])
+def test_a_bad_heel_contact_is_a_clear_error(field, value):
+    with pytest.raises(InputError, match=f"{field} must be a positive number or None"):
+        ContactModel(**{field: value})
+
+
+@pytest.mark.parametrize("radius", [0.001, 2.0, float("inf")])
+def test_a_bad_heel_radius_is_a_clear_error(radius):
+    with pytest.raises(InputError, match="heel_radius_m must be None or a number from sphere_radius_m"):
+        replace(preset("wilson"), heel_radius_m=radius)

@@ -6,7 +6,8 @@ loaded foot too high or too low costs tens to hundreds of newtons. Three things 
 loaded foot against a rigid one (all in the foot's heading frame, x forward, z up):
 
 - **rockers**: with the foot pitched toes-up (``pitch < 0``, heel strike) it rolls on its
-  heel sphere; flat it stands on all its spheres; pitched heel-up (``pitch > 0``, push-off)
+  heel sphere (radius ``BodySpec.heel_radius_m``: a rounded heel's centre moves ``R`` per radian);
+  flat it stands on all its spheres; pitched heel-up (``pitch > 0``, push-off)
   it turns over the toe;
 - **the contact's give**: each contact sphere is a spring of ``contact.sphere_stiffness_n_m``, the
   heel sphere one of its own (``contact.heel_k_n_m``), so a load ``F`` sinks the foot by ``F / K``
