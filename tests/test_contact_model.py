@@ -11,7 +11,7 @@ from gaitlab.model.contact import ContactModel
 from gaitlab.sim.params import SimParams
 
 #: A contact model unlike the default in every field, so that any planner falling back to a default shows.
-SOFT = ContactModel(sphere_stiffness_n_m=1.5e5, sphere_damping_n_s_m=900.0, heel_stiffness_n_m=1.2e5,
+SOFT = ContactModel(sphere_stiffness_n_m=1.5e5, sphere_damping_n_s_m=900.0, heel_stiffness_n_m=1.4e5,
                     heel_damping_n_s_m=800.0, friction=0.8, toe_stiffness_nm_rad=30.0,
                     toe_damping_nm_s_rad=1.2, gravity_m_s2=9.7)
 
