@@ -7,7 +7,6 @@ All inputs are SimLog arrays (world frame, SI units, quaternions x, y, z, w).
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from gaitlab.analysis.params import DERIVATIVES
 from gaitlab.errors import InputError
@@ -69,6 +68,7 @@ _CHUNK_ROWS = 4096
 
 
 def _angular_momentum(m, inertia_diag, r, v, quat_xyzw, w) -> np.ndarray:
+    from scipy.spatial.transform import Rotation
     n, n_links = r.shape[:2]
     orbital = np.einsum("l,nlk->nk", m, np.cross(r, v))
     quat = quat_xyzw.reshape(-1, 4)

@@ -21,8 +21,6 @@ Side index 0 = left, 1 = right; switch index in :data:`gaitlab.model.SWITCHES` o
 from __future__ import annotations
 
 import numpy as np
-import pandas as pd
-from scipy.signal import butter, sosfiltfilt
 
 from gaitlab.analysis.params import (  # noqa: F401 (FORCE_THRESHOLD_BW: re-exported)
     BASOGRAPH_ORDER, CONTACT_DEBOUNCE_MS, CUTOFF_HZ, DEBOUNCE_MS, FORCE_THRESHOLD_BW,
@@ -143,6 +141,7 @@ def basograph(closed: np.ndarray, dt_s: float, cutoff_hz: float = CUTOFF_HZ,
     -------
     (N, 2) basograph per foot (number of closed switches).
     """
+    from scipy.signal import butter, sosfiltfilt
     total = np.asarray(closed, float).sum(axis=2)
     nyquist_hz = 0.5 / dt_s
     if not 0.0 < cutoff_hz < nyquist_hz:
@@ -243,6 +242,7 @@ def debounce_within(states: np.ndarray, groups: np.ndarray, min_steps: int) -> n
     groups : (N,) group labels, constant over each group (e.g. a run number).
     min_steps : minimum run length in samples.
     """
+    import pandas as pd
     states, groups = np.asarray(states), np.asarray(groups)
     if min_steps <= 1 or len(states) == 0:
         return states.copy()
@@ -278,6 +278,7 @@ def foot_phase(region_loaded: np.ndarray, dt_s: float, debounce_ms: float = DEBO
     debounce_ms : minimum duration of a sub-phase H/F/P in ms (0 or one step: no debounce).
     contact_debounce_ms : minimum duration of a contact and of a gap in it, ms.
     """
+    import pandas as pd
     for name, value in (("debounce_ms", debounce_ms), ("contact_debounce_ms", contact_debounce_ms)):
         if not value >= 0:
             raise InputError(f"{name}={value}: must be >= 0 ms")

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import numpy as np
-from scipy.signal import detrend
 
 from gaitlab.analysis import com, footswitch, gait, support, zmp
 from gaitlab.analysis.params import SPHERE_CONTACT_BW, SUPPORT_TOLERANCE_M, AnalysisParams
@@ -163,6 +162,7 @@ def common_metrics(log: SimLog, signals: GaitSignals, skip_s: float = 0.0,
     (not the half width from the line of progression to one foot). Returns plain Python
     values (NaN → None).
     """
+    from scipy.signal import detrend
     log = log.truncated(len(signals.phase))
     t = log.time_s
     i0 = int(np.searchsorted(t, t[0] + skip_s - 1e-6 * log.dt_s)) if skip_s >= 0 else -1

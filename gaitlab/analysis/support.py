@@ -8,7 +8,6 @@ the plane is never strictly inside those, so its signed distance is ``−distanc
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial import ConvexHull, QhullError
 
 #: Points closer than this to a line (m) count as collinear.
 COLLINEAR_TOL_M = 1e-7
@@ -16,6 +15,7 @@ COLLINEAR_TOL_M = 1e-7
 
 def _hull(points_xy: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
     """(vertices, Qhull facet equations or None for a degenerate support)."""
+    from scipy.spatial import ConvexHull, QhullError
     pts = np.asarray(points_xy, float).reshape(-1, 2)
     if len(pts) >= 3:
         try:

@@ -15,7 +15,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field, fields
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from gaitlab.constants import STANDARD_GRAVITY_M_S2
 from gaitlab.errors import InputError
@@ -196,6 +195,7 @@ def derive_sphere_columns(log: SimLog, parent_columns, offsets_m: np.ndarray,
     ``chunk`` rows so long runs need no large temporaries. Rows whose state is not finite (a
     diverged last step) get NaN.
     """
+    from scipy.spatial.transform import Rotation
     cols = np.array(parent_columns)
     deepest = -np.inf
     h = None if trunk_com_in_trunk_m is None else np.asarray(trunk_com_in_trunk_m, float)

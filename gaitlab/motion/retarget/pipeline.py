@@ -51,7 +51,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.signal import butter, sosfiltfilt
 from scipy.spatial.transform import Rotation
 
 from gaitlab.errors import InputError
@@ -78,6 +77,7 @@ from gaitlab.runlength import true_runs
 
 
 def _lowpass(x: np.ndarray, cutoff_hz: float, dt_s: float) -> np.ndarray:
+    from scipy.signal import butter, sosfiltfilt
     sos = butter(2, cutoff_hz, fs=1.0 / dt_s, output="sos")
     return sosfiltfilt(sos, x, axis=0, padlen=min(len(x) - 1, int(3.0 / (cutoff_hz * dt_s))))
 

@@ -61,9 +61,7 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-import pandas as pd
 from scipy import ndimage
-from scipy.signal import butter, sosfiltfilt
 
 from gaitlab.errors import InputError
 from gaitlab.model.body import SIDES, BodySpec
@@ -155,6 +153,7 @@ def sole_points_m(spec: BodySpec, side: str, q_leg_rad: np.ndarray) -> np.ndarra
 
 def _sole_velocities(spec: BodySpec, q: np.ndarray, dt_s: float, lowpass_hz: float) -> np.ndarray:
     """(N, 2 sides, 2 points, 3) sole-point velocities relative to the trunk, low-passed (zero phase), m/s."""
+    from scipy.signal import butter, sosfiltfilt
     sos = butter(2, lowpass_hz, fs=1.0 / dt_s, output="sos")
     padlen = min(len(q) - 1, 3 * (2 * len(sos) + 1))
     return np.stack([sosfiltfilt(sos, np.gradient(sole_points_m(spec, s, q[:, 6 * k:6 * k + 6]), dt_s, axis=0),
@@ -163,6 +162,7 @@ def _sole_velocities(spec: BodySpec, q: np.ndarray, dt_s: float, lowpass_hz: flo
 
 def _local_speed(backward: np.ndarray, window: int, floor_m_s: float) -> np.ndarray:
     """(N,) the running median of the positive backward speeds (N, 2, 2) over ``window`` samples."""
+    import pandas as pd
     n = len(backward)
     flat = np.where(backward > 0, backward, np.nan).reshape(n, -1)
     if window >= n:

@@ -36,7 +36,6 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import pandas as pd
 
 from gaitlab.errors import InputError
 from gaitlab.model import SIDES
@@ -71,6 +70,7 @@ def is_addbiomechanics_csv(columns) -> bool:
 def load_addbiomechanics_csv(path: str | Path, *, allow_missing: bool = False, pelvis_compensation: bool | None = None,
                              knee_flexion_sign: int | None = None, keep_constant: bool = False) -> JointTrial:
     """Load an AddBiomechanics kinematics CSV (module doc) as a JointTrial; options as in ``load_opensim``."""
+    import pandas as pd
     path = Path(path)
     try:
         raw = pd.read_csv(path, dtype=str, skipinitialspace=True, encoding="utf-8", keep_default_na=False,
@@ -203,6 +203,7 @@ def load_b3d(path: str | Path, *, trial: int | str = 0, processing_pass: int | N
     -------
     A JointTrial whose ``meta.extra`` names the trial, the pass, and the subject's mass and height.
     """
+    import pandas as pd
     path = Path(path)
     subject = _open(path)
     index = _trial_index(path, subject, trial)

@@ -26,14 +26,17 @@ PiG's ``PelvisAngles`` are not read (the hips stay pelvis-relative) and
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-import pandas as pd
 
 from gaitlab.errors import InputError
 from gaitlab.model import ACTUATED_JOINTS, SIDES
 from gaitlab.motion.trials.columns import validated_columns
 from gaitlab.motion.trials.trial import Choice, JointTrial, TrialMeta, clinical_hip_rotation, hip_angles
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 #: (point suffix, component index) of each channel we use, per side letter L/R.
 CHANNELS = {
@@ -53,6 +56,7 @@ def _ezc3d():
 
 def read_angle_table(path: str | Path) -> pd.DataFrame:
     """A table with ``time`` (s) and ``<L|R><Joint>Angles_<x|y|z>`` columns in degrees."""
+    import pandas as pd
     path = Path(path)
     ezc3d = _ezc3d()
     try:

@@ -25,14 +25,17 @@ range (:data:`CONSTANT_MAX_DEG`: a code for missing data, not a locked coordinat
 from __future__ import annotations
 
 import warnings
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
-import pandas as pd
 
 from gaitlab.errors import InputError
 from gaitlab.motion.trials.trial import ColumnChecks
 from gaitlab.runlength import true_runs
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 #: Shortest trial that can hold a stride (s).
 MIN_DURATION_S = 0.4
@@ -58,7 +61,7 @@ RADIANS_RANGE_MIN = 0.5
 
 def validated_columns(
     source: str,
-    table: pd.DataFrame,
+    table: pd.DataFrame | Mapping[str, np.ndarray],
     *,
     time_column: str,
     columns: Sequence[str],
@@ -105,7 +108,9 @@ def validated_columns(
     Parameters
     ----------
     source : file name (or label) used in messages.
-    table : the parsed table, one column per source channel.
+    table : the parsed table, one column per source channel: a DataFrame of a file's cells, or a mapping of
+        column name to a float array (a format whose channels are numbers already, such as DeepMimic's JSON
+        clip: no cell to parse, so no pandas needed).
     time_column : name of the time column (s).
     columns : required joint columns; ``optional`` (e.g. pelvis orientation) are
         validated when present but never zero-filled, zeroed or unit-checked.
@@ -123,12 +128,13 @@ def validated_columns(
     """
     if unit not in ("deg", "rad"):
         raise InputError(f"{source}: unknown angle unit {unit!r}: declare deg or rad")
-    refuse_duplicate_columns(source, table.columns)
+    names = list(getattr(table, "columns", table))  # a DataFrame's columns, a mapping's keys
+    refuse_duplicate_columns(source, names)
     messages: list[str] = []
-    if time_column not in table.columns:
+    if time_column not in names:
         raise InputError(f"{source}: no {time_column!r} column (seconds): add one")
-    absent = [c for c in columns if c not in table.columns]
-    lacking = [c for group in joints_a_model_may_lack if all(g not in table.columns for g in group) for c in group]
+    absent = [c for c in columns if c not in names]
+    lacking = [c for group in joints_a_model_may_lack if all(g not in names for g in group) for c in group]
     missing = [c for c in absent if c not in lacking]
     if missing and not allow_missing:
         raise InputError(f"{source}: missing column(s) {', '.join(missing)}: add them, "
@@ -140,19 +146,23 @@ def validated_columns(
     if lacking:
         _warn(messages, f"{source}: no {', '.join(lacking)} column(s): the source model has no such joint; "
                         "replayed at 0")
-    present = [c for c in (*columns, *optional) if c in table.columns]
-    joints = [c for c in columns if c in table.columns]
+    present = [c for c in (*columns, *optional) if c in names]
+    joints = [c for c in columns if c in names]
 
     numeric: dict[str, np.ndarray] = {}
     for name in (time_column, *present):
         raw = table[name]
-        values = pd.to_numeric(raw, errors="coerce")
-        bad = values.isna() & raw.notna() & (raw.astype(str).str.strip().str.lower() != "nan")
-        if bad.any():
-            row = int(np.flatnonzero(bad.to_numpy())[0])
-            raise InputError(f"{source}: column {name!r} row {row}: non-numeric cell {raw.iloc[row]!r}: "
-                             "fix or remove that cell")
-        values = values.to_numpy(dtype=float)
+        if isinstance(raw, np.ndarray) and raw.dtype.kind == "f":  # numbers already: every cell is numeric
+            values = raw.astype(float)
+        else:
+            import pandas as pd
+            values = pd.to_numeric(raw, errors="coerce")
+            bad = values.isna() & raw.notna() & (raw.astype(str).str.strip().str.lower() != "nan")
+            if bad.any():
+                row = int(np.flatnonzero(bad.to_numpy())[0])
+                raise InputError(f"{source}: column {name!r} row {row}: non-numeric cell {raw.iloc[row]!r}: "
+                                 "fix or remove that cell")
+            values = values.to_numpy(dtype=float)
         if np.isinf(values).any():
             row = int(np.flatnonzero(np.isinf(values))[0])
             raise InputError(f"{source}: column {name!r} row {row}: infinite value: fix or remove that cell")
@@ -203,6 +213,7 @@ def validated_columns(
                 raise InputError(f"{source}: column {name!r}: NaN gap of {gap_s * 1e3:.0f} ms at "
                                  f"t = {time_s[start]:.3f} s (rows {start}-{stop - 1}) is longer than "
                                  f"{MAX_GAP_S * 1e3:.0f} ms: fill it in the source or trim the trial")
+        import pandas as pd
         series = pd.Series(values, index=time_s)
         numeric[name] = series.interpolate(method="index", limit_area="inside").to_numpy()
         _warn(messages, f"{source}: column {name!r}: interpolated {int(nan.sum())} NaN sample(s) in gaps <= 50 ms")

@@ -20,7 +20,6 @@ import difflib
 from pathlib import Path
 
 import numpy as np
-import pandas as pd
 
 from gaitlab.errors import InputError
 from gaitlab.model import ACTUATED_JOINTS
@@ -63,6 +62,7 @@ def load_csv(path: str | Path, *, allow_missing: bool = False, keep_constant: bo
     pelvis_compensation : None or False (the file has no pelvis orientation); True is
         an InputError.
     """
+    import pandas as pd
     path = Path(path)
     if pelvis_compensation:
         raise InputError(f"{path}: pelvis compensation needs the pelvis orientation (pelvis_tilt, pelvis_list, "
@@ -122,6 +122,7 @@ def load_csv(path: str | Path, *, allow_missing: bool = False, keep_constant: bo
 def write_csv(trial: JointTrial, path: str | Path, *, unit: str = "deg",
               comments: dict[str, str] | None = None) -> Path:
     """Write a trial in the format :func:`load_csv` reads (angles in ``unit``)."""
+    import pandas as pd
     if unit not in UNITS:
         raise InputError(f"write_csv: unit must be deg or rad, got {unit!r}")
     path = Path(path)

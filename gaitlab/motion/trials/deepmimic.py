@@ -41,7 +41,6 @@ import math
 from pathlib import Path
 
 import numpy as np
-import pandas as pd
 from scipy.spatial.transform import Rotation
 
 from gaitlab.errors import InputError
@@ -192,11 +191,9 @@ def load_deepmimic(path: str | Path | None = None, *, pelvis_compensation: bool 
                         f"{side}_knee": -rows[:, knee], f"{side}_ankle_pitch": ankle_pitch,
                         f"{side}_ankle_roll": ankle_roll})
         residual_yaw[side] = [round(math.degrees(v), 2) for v in (foot_yaw.min(), foot_yaw.max())]
-    table = pd.DataFrame({"time": time_s[:len(rows)], **columns})
+    table = {"time": time_s[:len(rows)], **columns}  # the channels are numbers already: no text table to parse
     if cyclic:  # close the cycle on frame 0, one interval after the last kept frame
-        closing = table.iloc[:1].copy()
-        closing["time"] = time_s[-1]
-        table = pd.concat([table, closing], ignore_index=True)
+        table = {name: np.append(values, time_s[-1] if name == "time" else values[0]) for name, values in table.items()}
     time_out, values, checks = validated_columns(str(path), table, time_column="time",
                                                columns=ACTUATED_JOINTS, unit="rad",
                                                allow_missing=allow_missing, keep_constant=keep_constant)

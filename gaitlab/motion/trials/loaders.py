@@ -60,8 +60,6 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-import pandas as pd
-
 from gaitlab.errors import InputError
 from gaitlab.motion.trials.addbiomechanics import is_addbiomechanics_csv, load_addbiomechanics_csv, load_b3d
 from gaitlab.motion.trials.c3d import load_c3d
@@ -76,6 +74,7 @@ EXTENSIONS = (".mot", ".sto", ".csv", ".c3d", ".b3d", ".txt", ".json")
 
 def _csv_columns(path: Path) -> list[str]:
     """The header of a CSV file (comment lines skipped); [] when it cannot be read (load_csv says why)."""
+    import pandas as pd
     try:
         return list(pd.read_csv(path, comment="#", nrows=0, encoding="utf-8").columns)
     except (OSError, ValueError, UnicodeError, pd.errors.ParserError, pd.errors.EmptyDataError):

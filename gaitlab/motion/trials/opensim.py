@@ -68,9 +68,9 @@ from __future__ import annotations
 
 import warnings
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-import pandas as pd
 from scipy.spatial.transform import Rotation
 
 from gaitlab.errors import InputError
@@ -79,6 +79,9 @@ from gaitlab.motion.trials.columns import validated_columns
 from gaitlab.motion.trials.storage import header_count_warnings, read_table
 from gaitlab.motion.trials.trial import (Choice, JointTrial, PelvisPath, TrialMeta, clinical_hip_rotation,
                                          heading_rad, hip_angles, upright_hip_rotation)
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 PELVIS_COLUMNS = ("pelvis_tilt", "pelvis_list", "pelvis_rotation")
 #: The pelvis translation (m, OpenSim ground) and the lumbar angles, read when present (:class:`PelvisPath`).

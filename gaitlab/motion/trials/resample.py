@@ -15,13 +15,15 @@ from __future__ import annotations
 
 import math
 import warnings
+from typing import TYPE_CHECKING
 
 import numpy as np
-from scipy.interpolate import CubicSpline
-from scipy.signal import butter, sosfiltfilt
 
 from gaitlab.errors import InputError
 from gaitlab.motion.trials.trial import JointTrial, Resampling
+
+if TYPE_CHECKING:
+    from scipy.interpolate import CubicSpline
 
 #: Butterworth order of the low-pass (before the forward-backward pass doubles it).
 FILTER_ORDER = 4
@@ -44,6 +46,7 @@ def closed_cycle(trial: JointTrial) -> tuple[np.ndarray, np.ndarray]:
 
 def cycle_spline(trial: JointTrial) -> CubicSpline:
     """Periodic cubic spline of the trial's angles over one closed cycle (t in s from 0)."""
+    from scipy.interpolate import CubicSpline
     time_s, angles = closed_cycle(trial)
     return CubicSpline(time_s, angles, axis=0, bc_type="periodic")
 
@@ -81,6 +84,7 @@ def _lowpass_sos(cutoff_hz: float, dt_s: float, source: str) -> np.ndarray:
     if not (math.isfinite(cutoff_hz) and 0 < cutoff_hz < nyquist_hz):
         raise InputError(f"{source}: lowpass_hz must be within 0–{nyquist_hz:.1f} Hz (half the sampling "
                          f"rate), got {cutoff_hz!r}")
+    from scipy.signal import butter
     return butter(FILTER_ORDER, cutoff_hz, fs=1.0 / dt_s, output="sos")
 
 
@@ -95,6 +99,7 @@ def lowpass(trial: JointTrial, cutoff_hz: float) -> JointTrial:
     if np.ptp(steps) > 1e-6 * dt_s + 1e-9:
         raise InputError(f"{trial.source}: low-pass needs uniform sampling (steps {steps.min():.4g}–"
                          f"{steps.max():.4g} s): resample the trial first (resample(..., lowpass_hz=...))")
+    from scipy.signal import sosfiltfilt
     sos = _lowpass_sos(cutoff_hz, dt_s, trial.source)
     settle_samples = math.ceil(1.0 / (cutoff_hz * dt_s))  # about the filter's time constant
 
@@ -117,6 +122,7 @@ def _resampled_series(trial: JointTrial, values: np.ndarray, loop: bool, period_
                       time_eval: np.ndarray) -> np.ndarray:
     """A per-sample meta series (T, ...) on ``time_eval``: a periodic spline closed on its first row when
     looped, not-a-knot otherwise."""
+    from scipy.interpolate import CubicSpline
     t0 = trial.time_s - trial.time_s[0]
     if loop:
         times, v = (t0, values.copy()) if trial.closed else (np.append(t0, period_s),
@@ -145,6 +151,7 @@ def resample(trial: JointTrial, dt_s: float = 0.001, duration_s: float | None = 
     -------
     A non-cyclic JointTrial starting at 0 with ``velocities_rad_s`` filled.
     """
+    from scipy.interpolate import CubicSpline
     if not (math.isfinite(dt_s) and dt_s > 0):
         raise InputError(f"resample: dt_s must be a positive number of seconds, got {dt_s!r}")
     if duration_s is not None and n_cycles is not None:
@@ -189,6 +196,7 @@ def resample(trial: JointTrial, dt_s: float = 0.001, duration_s: float | None = 
         t0 = trial.time_s - trial.time_s[0]
         pelvis_out = trial.meta.pelvis_path.resampled(lambda v: CubicSpline(t0, v, axis=0)(time_eval))
     if lowpass_hz is not None:
+        from scipy.signal import sosfiltfilt
         padtype = None if loop else "odd"
         angles = sosfiltfilt(sos, angles, axis=0, padtype=padtype)[pad:pad + n]
         velocities = sosfiltfilt(sos, velocities, axis=0, padtype=padtype)[pad:pad + n]

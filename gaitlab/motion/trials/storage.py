@@ -28,11 +28,14 @@ import re
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-import pandas as pd
 
 from gaitlab.errors import InputError
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 #: Cell texts read as NaN (pandas' defaults except the empty string, which marks a short row).
 NA_TEXTS = ["NaN", "nan", "-nan", "-NaN", "NA", "N/A", "n/a", "#N/A", "NULL", "null", "None", "<NA>"]
@@ -105,6 +108,7 @@ def read_table(path: str | Path) -> tuple[pd.DataFrame, str, StorageHeader]:
     Refuses a header that states no unit and ragged rows; header counts are not checked
     here (see :func:`header_count_warnings`).
     """
+    import pandas as pd
     from gaitlab.motion.trials.columns import refuse_duplicate_columns, text_encoding
     path = Path(path)
     header = read_storage_header(path)
