@@ -203,12 +203,12 @@ PRE_LOOP_MODULES = ("gaitlab.experiments.registry", "gaitlab.experiments.runner"
                     "gaitlab.motion.retarget.pipeline", "gaitlab.motion.feedforward")
 
 
-def _loaded_after(*modules: str) -> set[str]:
-    """The module names in ``sys.modules`` of a fresh interpreter after importing ``modules``."""
+def _loaded_after(*modules: str, then: str = "") -> set[str]:
+    """The module names in ``sys.modules`` of a fresh interpreter after importing ``modules`` and running ``then``."""
     import json
     import subprocess
     import sys
-    code = f"import importlib, json, sys\nfor m in {list(modules)!r}: importlib.import_module(m)\n" \
+    code = f"import importlib, json, sys\nfor m in {list(modules)!r}: importlib.import_module(m)\n{then}\n" \
            "print(json.dumps(sorted(sys.modules)))"
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, check=True)
     return set(json.loads(done.stdout.splitlines()[-1]))
@@ -221,3 +221,22 @@ def test_the_command_line_and_a_runs_pre_loop_modules_leave_the_heavy_imports_fo
     assert not runner & {"pandas", "pyarrow", *AFTER_THE_LOOP}, sorted(runner & {"pandas", "pyarrow", *AFTER_THE_LOOP})
     pre_loop = _loaded_after("gaitlab.cli", *PRE_LOOP_MODULES)
     assert not pre_loop & set(AFTER_THE_LOOP), sorted(pre_loop & set(AFTER_THE_LOOP))
+
+
+#: What importing a run's pre-loop modules must not load (issue 20): pandas (the tables' library: the tabular
+#: loaders and the table writer import it when they run) and scipy.signal with the scipy.stats it imports (each
+#: filter imports it where it is designed or applied).
+NOT_ON_A_RUNS_IMPORT = ("pandas", "pyarrow", "scipy.signal", "scipy.stats")
+
+
+def test_a_runs_pre_loop_modules_import_neither_pandas_nor_scipy_stats():
+    loaded = _loaded_after("gaitlab.cli", *PRE_LOOP_MODULES)
+    assert not loaded & set(NOT_ON_A_RUNS_IMPORT), sorted(loaded & set(NOT_ON_A_RUNS_IMPORT))
+
+
+def test_the_default_replays_clip_loads_without_pandas_or_a_filter():
+    """The default replay's clip is DeepMimic JSON: reading and checking it needs no table library, and an
+    unfiltered clip no scipy.signal (issue 20: neither is loaded before the default run's first step for it)."""
+    then = "from gaitlab.motion.trials.loaders import default_trial\nassert default_trial().cyclic"
+    loaded = _loaded_after("gaitlab.motion.trials.loaders", then=then)
+    assert not loaded & set(NOT_ON_A_RUNS_IMPORT), sorted(loaded & set(NOT_ON_A_RUNS_IMPORT))
