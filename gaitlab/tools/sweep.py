@@ -46,9 +46,6 @@ import shutil
 import signal
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor
-from concurrent.futures import as_completed as local_as_completed
-from multiprocessing import get_context
 from pathlib import Path
 from typing import TYPE_CHECKING, Callable, Iterator
 
@@ -107,6 +104,9 @@ def _forward_sigterm(signum, frame):  # noqa: ARG001
 
 
 def _local_results(tasks: list[tuple[dict, str]], jobs: int, worker: Callable = run_one):
+    from concurrent.futures import ProcessPoolExecutor
+    from concurrent.futures import as_completed as local_as_completed
+    from multiprocessing import get_context
     with ProcessPoolExecutor(max_workers=jobs, mp_context=get_context("spawn")) as pool:
         futures = {pool.submit(worker, run, d): run["name"] for run, d in tasks}
         try:

@@ -34,6 +34,7 @@ from __future__ import annotations
 import hashlib
 import json
 from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING
 
 import numpy as np
 from scipy.spatial.transform import Rotation
@@ -41,9 +42,11 @@ from scipy.spatial.transform import Rotation
 from gaitlab.model.body import LEG_LINKS, SIDES, BodySpec, LinkInertial
 from gaitlab.model.geometry import link_coms_m, sphere_sites
 from gaitlab.model.ik import leg_link_frames
-from gaitlab.model.osim import WILSON_FROM_OPENSIM, UpperBody
 from gaitlab.motion.trials.trial import PelvisPath
 from gaitlab.rotations import rotate, yaw_matrices
+
+if TYPE_CHECKING:
+    from gaitlab.model.osim import UpperBody
 
 #: A walk is on a treadmill when its stance feet move backward in the lab faster than this share of the
 #: walking speed (an overground walk's planted feet: a few per cent, from the model's fit).
@@ -106,6 +109,7 @@ class PersonTrunk:
 
 def person_trunk(pelvis: PelvisPath, upper: UpperBody) -> PersonTrunk:
     """The person's hips, upper-body CoM and Wilson's trunk reference from a pelvis path (module docstring)."""
+    from gaitlab.model.osim import WILSON_FROM_OPENSIM
     rotation = _Y_UP_TO_Z_UP * Rotation.from_euler("ZXY", np.asarray(pelvis.angles_rad, float)) * _Y_UP_TO_Z_UP.inv()
     forward = rotation.apply([1.0, 0.0, 0.0])
     heading = float(np.arctan2(np.mean(np.sin(np.arctan2(forward[:, 1], forward[:, 0]))),
