@@ -176,3 +176,22 @@ def test_a_trial_made_in_memory_may_pass_a_plain_dict_and_extra_cannot_shadow_a_
     assert trial.meta.pelvis_compensation is None and trial.meta.warnings == ()
     with pytest.raises(ValueError, match="extra may not hold typed fields: knee_angle_sign_note, warnings"):
         TrialMeta(extra={"warnings": [], "knee_angle_sign_note": "x"})
+
+
+def test_a_mapping_of_float_arrays_is_checked_as_the_same_table():
+    """A format whose channels are numbers already (DeepMimic's JSON) passes a mapping, no DataFrame: the same
+    checks give the same values, NaN-gap interpolation, zeroed constants and refusals."""
+    gap = frame()["j3"].to_numpy().copy()
+    gap[40:42] = np.nan  # 20 ms: interpolated
+    table = frame({"j3": gap, "j5": np.full(N, 15.0)})
+    mapping = {name: table[name].to_numpy() for name in table.columns}
+    with pytest.warns(UserWarning):
+        time_df, values_df, meta_df = validate(table)
+    with pytest.warns(UserWarning):
+        time_map, values_map, meta_map = validate(mapping)
+    assert np.array_equal(time_df, time_map) and meta_df == meta_map
+    assert all(np.array_equal(values_df[c], values_map[c]) for c in COLUMNS)
+    assert np.isfinite(values_map["j3"]).all() and np.all(values_map["j5"] == 0.0)
+    mapping["j7"] = np.where(np.arange(N) == 9, np.inf, mapping["j7"])
+    with pytest.raises(InputError, match=r"column 'j7' row 9: infinite value"):
+        validate(mapping)
