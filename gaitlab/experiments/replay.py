@@ -62,7 +62,7 @@ def replay(experiment: str, lock: tuple[str, ...], options: ReplayOptions, *, ou
         feedback = TrunkFeedback(ff.trunk_com_in_world_m, ff.trunk_com_velocity_in_world_m_s,
                                  ff.trunk_force_jacobian_t, np.asarray(params.trunk_stiffness_n_m, float),
                                  np.asarray(params.trunk_damping_n_s_m, float))
-        feedback = person_feedback(feedback, person, plan, ff, params)
+        feedback = person_feedback(feedback, person, plan, ff, params, model)
     sim_def = Simulation(lambda: Simulator(spec, urdf, rig=True, params=params), q, qd, q[0],
                          settle_s=options.settle_s, tau_ff_nm=ff.tau_nm if impedance else None,
                          feedback=feedback, trunk_start_m=plan.trunk_position_in_world_m[0],

@@ -19,6 +19,34 @@ from gaitlab.sim.params import Servo, SimParams
 
 
 @dataclass(frozen=True)
+class FrameUnloadSettings:
+    """How the stance legs take over the rig's moment (:class:`gaitlab.sim.frame_unload.FrameUnloadFeedback`,
+    whose docstring has the law; docs/design.md, "The frame's share of the balance").
+
+    Attributes
+    ----------
+    time_constant_s, leak_s, lowpass_s : ``T``, ``T_leak`` and ``T_f`` of the law, s.
+    proportional : ``K_p``.
+    axes : (roll, pitch, yaw) share of the law per world axis, 0–1. On the development walk (docs/design.md, "The
+        frame's share of the balance") the yaw is the clean gain (0.18 → 0.15 N·m/kg, every moment within 0.01);
+        the full roll takes it 0.29 → 0.18 but the right knee's r to 0.796; the pitch (any share ≥ 0.3) makes the
+        frame's pitch and the knee worse (r 0.69, peak force 2.4 BW), so it is off.
+    reach_share : the share of each foot's reach (its loaded contacts' box, its friction couple) used.
+    single_stance_only : act only while one foot is loaded.
+    sole_only : roll and pitch reach from the foot link's contacts only (not the passive toe's).
+    """
+
+    time_constant_s: float = 0.02
+    leak_s: float = 3.0
+    lowpass_s: float = 0.0
+    proportional: float = 0.0
+    axes: tuple = (0.25, 0.0, 1.0)
+    reach_share: float = 1.0
+    single_stance_only: bool = False
+    sole_only: bool = True
+
+
+@dataclass(frozen=True)
 class PersonSettings:
     """How a replay on the subject's own body follows the person (docs/design.md, "The subject's own walk").
 
@@ -47,6 +75,8 @@ class PersonSettings:
         the plan's at this time constant, its correction leaking back at the other, while both planned shares are
         at least the third (:class:`gaitlab.sim.feedback.LoadShareFeedback`, added to the trunk feedback by
         :func:`person_feedback`; None: not).
+    frame_unload : the stance legs take over the rig's measured moment (:class:`FrameUnloadSettings`, added by
+        :func:`person_feedback`; None: not).
     """
 
     retarget: tuple = (("reference_weight_deg_per_mm", 5.0), ("reference_weight_z_deg_per_mm", 0.05),
@@ -65,6 +95,7 @@ class PersonSettings:
     load_share_min_planned: float = 0.1
     height_share: float = 0.0
     height_lowpass_hz: float = 12.0
+    frame_unload: FrameUnloadSettings | None = FrameUnloadSettings()
 
 
 #: A replay on the subject's own body (``--subject``, a trial with the pelvis's path) follows the person's trunk
@@ -92,17 +123,38 @@ def person_params(params: SimParams, person) -> SimParams:
     return replace(params, kp_nm_rad=tuple(kp))
 
 
-def person_feedback(feedback, person, plan, ff, params: SimParams):
+def person_feedback(feedback, person, plan, ff, params: SimParams, model=None):
     """The servo's feedback on the person's path: ``feedback`` (the trunk's) plus the feet's load-split control
-    (:class:`gaitlab.sim.feedback.LoadShareFeedback`, :attr:`PersonSettings.load_share_time_constant_s`); other
-    runs keep ``feedback``. Docs/design.md, "What makes the landing hard"."""
-    if (person is None or plan.person_com_m is None or feedback is None or PERSON.load_share_time_constant_s is None
-            or ff.leg_force_jacobian_t is None):
+    (:class:`gaitlab.sim.feedback.LoadShareFeedback`, :attr:`PersonSettings.load_share_time_constant_s`) and the
+    frame's unloading (:func:`frame_unload_feedback`, :attr:`PersonSettings.frame_unload`; ``model`` the rig
+    model); other runs keep ``feedback``. Docs/design.md, "What makes the landing hard"."""
+    if person is None or plan.person_com_m is None or feedback is None:
         return feedback
-    from gaitlab.sim.feedback import FeedbackSum, LoadShareFeedback
-    return FeedbackSum((feedback, LoadShareFeedback(
-        plan.load_share, ff.leg_force_jacobian_t, params.dt_s, time_constant_s=PERSON.load_share_time_constant_s,
-        leak_time_constant_s=PERSON.load_share_leak_s, min_planned_share=PERSON.load_share_min_planned)))
+    laws = [feedback]
+    if PERSON.load_share_time_constant_s is not None and ff.leg_force_jacobian_t is not None:
+        from gaitlab.sim.feedback import LoadShareFeedback
+        laws.append(LoadShareFeedback(
+            plan.load_share, ff.leg_force_jacobian_t, params.dt_s, time_constant_s=PERSON.load_share_time_constant_s,
+            leak_time_constant_s=PERSON.load_share_leak_s, min_planned_share=PERSON.load_share_min_planned))
+    if PERSON.frame_unload is not None and model is not None:
+        laws.append(frame_unload_feedback(PERSON.frame_unload, plan, model, params))
+    if len(laws) == 1:
+        return feedback
+    from gaitlab.sim.feedback import FeedbackSum
+    return FeedbackSum(tuple(laws))
+
+
+def frame_unload_feedback(settings: FrameUnloadSettings, plan, model, params: SimParams):
+    """The :class:`gaitlab.sim.frame_unload.FrameUnloadFeedback` of a replay ``plan`` on the rig ``model``
+    (its legs' couple maps at the planned angles, :func:`gaitlab.motion.feedforward.leg_moment_jacobian_t`)."""
+    from gaitlab.motion.feedforward import leg_moment_jacobian_t
+    from gaitlab.sim.frame_unload import FrameUnloadFeedback
+    return FrameUnloadFeedback(
+        leg_moment_jacobian_t(model, plan.q_rad, plan.trunk_position_in_world_m), params.dt_s,
+        time_constant_s=settings.time_constant_s, leak_time_constant_s=settings.leak_s, lowpass_s=settings.lowpass_s,
+        proportional=settings.proportional, axes=tuple(settings.axes), reach_share=settings.reach_share,
+        friction=params.contact.friction, single_stance_only=settings.single_stance_only,
+        sole_only=settings.sole_only)
 
 
 def person_of(options: ReplayOptions, spec, replay):

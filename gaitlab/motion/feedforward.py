@@ -231,6 +231,16 @@ def feedforward(plan: ReplayPlan, spec: BodySpec, model: BodyModel, *, contact: 
                        leg_force_jacobian_t=leg_jacobian_t, free_moment_in_world_nm=couple, frame_moment_nm=frame)
 
 
+def leg_moment_jacobian_t(model: BodyModel, q_rad: np.ndarray, trunk_in_world_m: np.ndarray) -> np.ndarray:
+    """(N, 12, 3) per leg (its 6 rows) the joint torques that add a ground reaction *couple* of 1 N·m (world axes)
+    on its foot, the trunk held: ``−J_ωᵀ`` of the foot's angular velocity (the moment's sibling of
+    :attr:`FeedForward.leg_force_jacobian_t`, for :mod:`gaitlab.sim.frame_unload`). A couple works only through
+    the foot's rotation, so no point of the sole enters, and the leg passes it on to the trunk unchanged.
+    ``q_rad`` (N, 12) planned angles (toes 0), ``trunk_in_world_m`` (N, 3), ``model`` the rig model."""
+    jac = model.spatial_jacobians(model.configuration(q_rad, trunk_in_world_m), tuple(f"{s}_foot" for s in SIDES))
+    return np.concatenate([-np.swapaxes(jac[:, k, 3:, 6 * k:6 * k + 6], 1, 2) for k in range(len(SIDES))], axis=1)
+
+
 def standing_feedforward(model: BodyModel, spec: BodySpec, q_rad: np.ndarray, trunk_in_world_m: np.ndarray,
                          contact: ContactModel) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Joint torques (12,) N·m that hold a posture standing still on both feet, the base's residual (6,)
@@ -373,6 +383,6 @@ def walk_feedforward(plan, model: BodyModel, *, contact: ContactModel) -> WalkFe
                            wrench_jacobian_t=wrench_t)
 
 
-__all__ = ["FeedForward", "WalkFeedForward", "feedforward", "lowpass", "planned_com", "planned_spin",
-           "standing_feedforward",
+__all__ = ["FeedForward", "WalkFeedForward", "feedforward", "leg_moment_jacobian_t", "lowpass", "planned_com",
+           "planned_spin", "standing_feedforward",
            "walk_feedforward"]
