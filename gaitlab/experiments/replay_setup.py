@@ -103,6 +103,8 @@ class PersonSettings:
 PERSON_TRUNK = True
 #: ... and how.
 PERSON = PersonSettings()
+#: The frame's unloading on every other replay (Wilson's body, the embedded clip, runs, locks), or None: not.
+OTHER_FRAME_UNLOAD: FrameUnloadSettings | None = None
 
 
 def person_params(params: SimParams, person) -> SimParams:
@@ -127,9 +129,15 @@ def person_feedback(feedback, person, plan, ff, params: SimParams, model=None):
     """The servo's feedback on the person's path: ``feedback`` (the trunk's) plus the feet's load-split control
     (:class:`gaitlab.sim.feedback.LoadShareFeedback`, :attr:`PersonSettings.load_share_time_constant_s`) and the
     frame's unloading (:func:`frame_unload_feedback`, :attr:`PersonSettings.frame_unload`; ``model`` the rig
-    model); other runs keep ``feedback``. Docs/design.md, "What makes the landing hard"."""
-    if person is None or plan.person_com_m is None or feedback is None:
+    model); other replays get the frame's unloading only if :data:`OTHER_FRAME_UNLOAD` says so. Docs/design.md,
+    "What makes the landing hard"."""
+    if feedback is None:
         return feedback
+    if person is None or plan.person_com_m is None:
+        if OTHER_FRAME_UNLOAD is None or model is None:
+            return feedback
+        from gaitlab.sim.feedback import FeedbackSum
+        return FeedbackSum((feedback, frame_unload_feedback(OTHER_FRAME_UNLOAD, plan, model, params)))
     laws = [feedback]
     if PERSON.load_share_time_constant_s is not None and ff.leg_force_jacobian_t is not None:
         from gaitlab.sim.feedback import LoadShareFeedback
