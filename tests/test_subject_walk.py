@@ -8,11 +8,11 @@ path from the trial's pelvis coordinates, docs/design.md "The subject's own walk
 Tolerances: what the run reaches, with a margin, and the issue's where it is met. Measured
 (right / left; with the feet's load-split control, docs/design.md "The feet's load split", and the
 frame's unloading, "The frame's share of the balance"): hip flexion r 0.82 / 0.91, hip adduction
-0.87 / 0.88, knee 0.81 / 0.83, ankle 0.96 / 0.96; peak ratios ankle 1.17 / 1.05, knee 1.57 / 0.86, hip
-adduction 1.47 / 1.22, hip flexion 1.80 / 2.22 (short spikes of the trailing leg's hip at the other foot's
+0.87 / 0.88, knee 0.81 / 0.83, ankle 0.96 / 0.96; peak ratios ankle 1.17 / 1.05, knee 1.56 / 0.87, hip
+adduction 1.47 / 1.22, hip flexion 1.80 / 2.23 (short spikes of the trailing leg's hip at the other foot's
 heel strike); events median 13 ms, max 18 ms; vGRF r 0.967 / 0.960; double support 27.8 % (plates
 31.7 %); fore-aft GRF r 0.82 / 0.87, CoP progression 16 / 32 mm. The frame's moments (0.23 / 0.46 /
-0.15 N·m/kg roll / pitch / yaw), the right fore-aft force and the left CoP are not yet the issue's: they
+0.14 N·m/kg roll / pitch / yaw), the right fore-aft force and the left CoP are not yet the issue's: they
 are checked as they are,
 so a change that makes them worse fails. About 20 s.
 """
@@ -68,7 +68,7 @@ def test_the_contacts_stay_where_they_were(validated):
 def test_the_frame_and_the_fore_aft_force_are_no_worse_than_measured(validated):
     _, validation = validated
     frame = validation["frame_residuals"]["moment_rms_nm_per_kg"]
-    assert frame[0] <= 0.26 and frame[1] <= 0.49 and frame[2] <= 0.16, frame  # roll, pitch, yaw
+    assert frame[0] <= 0.26 and frame[1] <= 0.49 and frame[2] <= 0.15, frame  # roll, pitch, yaw (the issue's)
     assert min(validation["fore_aft_grf_correlation"].values()) >= 0.8
     assert max(validation["cop_progression_rms_mm"].values()) <= 36
     double = validation["double_support_pct"]

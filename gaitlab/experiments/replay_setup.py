@@ -25,22 +25,23 @@ class FrameUnloadSettings:
 
     Attributes
     ----------
-    time_constant_s, leak_s, lowpass_s : ``T``, ``T_leak`` and ``T_f`` of the law, s.
-    proportional : ``K_p``.
-    axes : (roll, pitch, yaw) share of the law per world axis, 0–1. On the development walk (docs/design.md, "The
-        frame's share of the balance") the yaw is the clean gain (0.18 → 0.15 N·m/kg, every moment within 0.01);
-        the full roll takes it 0.29 → 0.18 but the right knee's r to 0.796; the pitch (any share ≥ 0.3) makes the
-        frame's pitch and the knee worse (r 0.69, peak force 2.4 BW), so it is off.
+    time_constant_s : ``T`` per world axis (roll, pitch, yaw), s (``math.inf``: off). On the development walk
+        (docs/design.md, "The frame's share of the balance") the yaw is the clean gain (0.18 → 0.14 N·m/kg at 10 ms,
+        every moment within 0.01); the roll at 20 ms takes it 0.29 → 0.18 but the right knee's r to 0.796 (at 80 ms:
+        0.23, knee 0.806); the pitch (any share) makes the frame's pitch and the knee worse (r 0.69, peak force
+        2.4 BW), so it is off.
+    leak_s, lowpass_s : ``T_leak`` and ``T_f`` of the law, s.
+    proportional : ``K_p`` (one, or per axis; on the pitch, 0.25–0.5, it lowers the pitch 0.46 → 0.43 and the hip
+        flexion peaks to 1.6 / 1.8× but lifts the peak force to 2.0 BW).
     reach_share : the share of each foot's reach (its loaded contacts' box, its friction couple) used.
     single_stance_only : act only while one foot is loaded.
     sole_only : roll and pitch reach from the foot link's contacts only (not the passive toe's).
     """
 
-    time_constant_s: float = 0.02
+    time_constant_s: tuple = (0.08, math.inf, 0.01)
     leak_s: float = 3.0
     lowpass_s: float = 0.0
-    proportional: float = 0.0
-    axes: tuple = (0.25, 0.0, 1.0)
+    proportional: float | tuple = 0.0
     reach_share: float = 1.0
     single_stance_only: bool = False
     sole_only: bool = True
@@ -159,8 +160,8 @@ def frame_unload_feedback(settings: FrameUnloadSettings, plan, model, params: Si
     from gaitlab.sim.frame_unload import FrameUnloadFeedback
     return FrameUnloadFeedback(
         leg_moment_jacobian_t(model, plan.q_rad, plan.trunk_position_in_world_m), params.dt_s,
-        time_constant_s=settings.time_constant_s, leak_time_constant_s=settings.leak_s, lowpass_s=settings.lowpass_s,
-        proportional=settings.proportional, axes=tuple(settings.axes), reach_share=settings.reach_share,
+        time_constant_s=tuple(settings.time_constant_s), leak_time_constant_s=settings.leak_s,
+        lowpass_s=settings.lowpass_s, proportional=settings.proportional, reach_share=settings.reach_share,
         friction=params.contact.friction, single_stance_only=settings.single_stance_only,
         sole_only=settings.sole_only)
 

@@ -14,16 +14,17 @@ shift of foot ``i``'s centre of pressure by ``(−C_y, C_x) / F_i``; its yaw a f
 The law (Euler at the control step ``dt``), with ``M̂`` the measured moment of the previous step low-passed at
 ``T_f``,
 
-    u̇ = a ⊙ M̂ / T − u / T_leak,     C = u + K_p M̂,     C_i = clip(w_i C),   w_i = F_i / Σ F (loaded feet),
+    u̇ = M̂ / T − u / T_leak,     C = u + K_p M̂,     C_i = clip(w_i C),   w_i = F_i / Σ F (loaded feet),
 
 and ``u`` set back to what the feet carried (``Σ C_i − K_p M̂``: no wind-up where a foot cannot carry its
-share). The plant is nearly algebraic: a couple through a planted leg reaches the trunk within the step
-(``g`` ≈ 1: measured 1.00 on a rig-held crouch, ``tests/test_frame_unload.py``), so with ``K_p = 0`` the legs'
-couple is ``M₀`` (what the frame would hold without the law) low-passed at ``T / g`` and the frame is left the
-high-pass of ``M₀`` above ``g / (2π T)``; with the leak a constant ``M₀`` settles at ``M₀ / (1 + g T_leak / T)``.
-``T`` is set against the legs' own modes (≈ 10 Hz, ``1/(2π·10 Hz)`` ≈ 16 ms) and the one-step delay;
-``a`` (per axis, 0–1) turns axes off. A proportional ``K_p`` on the one-step-old ``M̂`` is a loop of gain
-``g K_p`` through ``T_f``: stable only for ``g K_p < π T_f / (2 dt)`` (docs/design.md, "Replays").
+share). ``T`` and ``K_p`` are per world axis (``T`` = ∞ turns an axis off). The plant is nearly algebraic: a
+couple through a planted leg reaches the trunk within the step, ``M = M₀ − g C`` (``g`` = 0.79 / 0.90 / 0.99
+roll / pitch / yaw on a rig-held crouch, ``tests/test_frame_unload.py``), so with ``K_p = 0`` the legs' couple is
+``M₀`` (what the frame would hold without the law) low-passed at ``T / g`` and the frame is left the high-pass of
+``M₀`` above ``g / (2π T)``; with the leak a constant ``M₀`` settles at ``M₀ / (1 + g T_leak / T)``. ``T`` is set
+against the legs' own modes (≈ 10 Hz, ``1/(2π·10 Hz)`` ≈ 16 ms) and the one-step delay (``dt / T ≪ 1``). A
+proportional ``K_p`` on the one-step-old ``M̂`` is a loop of gain ``g K_p`` through ``T_f``: stable only for
+``g K_p < π T_f / (2 dt)`` (docs/design.md, "Replays").
 
 The feet's limits (what the foot cannot carry tips it): each loaded foot's couple is kept within what its
 loaded contacts can hold — roll and pitch the centre of pressure kept inside the box of its loaded contact
@@ -51,11 +52,10 @@ class FrameUnloadFeedback:
     ----------
     moment_jacobian_t : (N, 12, 3) per leg the joint torques of a unit ground couple on its foot, 1.
     dt_s : the control step, s.
-    time_constant_s : ``T`` of the integrator, s.
+    time_constant_s : ``T`` of the integrator, s: one or (3,) per world axis (roll, pitch, yaw; ``math.inf``: off).
     leak_time_constant_s : ``T_leak``, s (the stored couple fades where the law stops acting).
     lowpass_s : ``T_f`` of the measured moment's first-order low-pass, s (0: none).
-    proportional : ``K_p``, 1.
-    axes : (3,) ``a``: per world axis (roll, pitch, yaw) the share of the law, 0–1.
+    proportional : ``K_p``, 1: one gain or (3,) per world axis.
     loaded_n : a foot acts above this measured vertical force, N.
     reach_share : the share of each foot's reach (its loaded contacts' box, its friction couple) the law uses.
     friction : the contact's friction coefficient μ.
@@ -69,11 +69,10 @@ class FrameUnloadFeedback:
 
     moment_jacobian_t: np.ndarray
     dt_s: float
-    time_constant_s: float = 0.02
+    time_constant_s: float | tuple = 0.02
     leak_time_constant_s: float = 3.0
     lowpass_s: float = 0.0
-    proportional: float = 0.0
-    axes: tuple = (1.0, 1.0, 1.0)
+    proportional: float | tuple = 0.0
     loaded_n: float = 20.0
     reach_share: float = 1.0
     friction: float = 0.9
@@ -88,7 +87,7 @@ class FrameUnloadFeedback:
         if np.shape(self.moment_jacobian_t) != (n_steps, 12, 3):
             raise InputError(f"frame-unload feedback must cover the {n_steps} steps: moment_jacobian_t (N, 12, 3), "
                              f"got {np.shape(self.moment_jacobian_t)}")
-        if not (self.time_constant_s > 0 and self.leak_time_constant_s > 0 and self.lowpass_s >= 0):
+        if not (np.all(np.asarray(self.time_constant_s) > 0) and self.leak_time_constant_s > 0 and self.lowpass_s >= 0):
             raise InputError(f"frame-unload feedback: time constants must be > 0 s (low-pass ≥ 0), got "
                              f"{self.time_constant_s}, {self.leak_time_constant_s}, {self.lowpass_s}")
         object.__setattr__(self, "correction_nm", np.zeros((n_steps, 3)))
@@ -106,7 +105,8 @@ class FrameUnloadFeedback:
             if self.sole_only and log.sphere_on_toe is not None:
                 toe = log.sphere_on_toe
             st["sole"] = side & ~toe[None, :]
-            st["rate"] = np.asarray(self.axes, float) * self.dt_s / self.time_constant_s
+            st["rate"] = self.dt_s / np.broadcast_to(np.asarray(self.time_constant_s, float), (3,))
+            st["kp"] = np.broadcast_to(np.asarray(self.proportional, float), (3,)).copy()
             st["lp"] = 1.0 if self.lowpass_s == 0 else self.dt_s / (self.lowpass_s + self.dt_s)
         m, u = st["m"], st["u"]
         m += (self.moment_sign * log.rig_moment_nm[row] - m) * st["lp"]
@@ -120,7 +120,7 @@ class FrameUnloadFeedback:
         if not acting.any():
             st["held"][:] = 0.0
             return np.zeros(12)
-        wanted = u + self.proportional * m
+        wanted = u + st["kp"] * m
         share = np.where(acting, load, 0.0) / load[acting].sum()
         couple = share[:, None] * wanted[None, :]  # (2, 3)
         position = log.sphere_contact_position_in_world_m[row, :, :2]  # (S, 2)
@@ -141,7 +141,7 @@ class FrameUnloadFeedback:
         couple = np.clip(couple, np.where(acting[:, None], lower, 0.0), np.where(acting[:, None], upper, 0.0))
         carried = couple.sum(axis=0)
         held[:] = couple
-        u[:] = carried - self.proportional * m
+        u[:] = carried - st["kp"] * m
         if len(self.correction_nm) > k:
             self.correction_nm[k], self.demand_nm[k] = carried, wanted
         jac = self.moment_jacobian_t[k]
