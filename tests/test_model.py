@@ -181,3 +181,16 @@ def test_sole_landmarks_of_the_default_foot():
     assert g.toe_lever_m == pytest.approx((0.035 + 0.035 + 0.030) / 3)
     assert g.center_z_m == pytest.approx(-(spec.ankle_height_m - spec.sphere_radius_m))
     assert (g.n_foot, g.n_toe) == (5, 3)
+
+
+def test_cached_urdfs_of_two_bodies_of_one_name_are_two_files(tmp_path, monkeypatch):
+    """Two subjects' bodies share a name: side by side (a sweep's workers) each must load its own file."""
+    from gaitlab.experiments.runner import urdf_for
+    monkeypatch.chdir(tmp_path)
+    from dataclasses import replace
+    tall = preset("anthropometric", height_m=1.90, mass_kg=80.0)
+    short = replace(preset("anthropometric", height_m=1.60, mass_kg=80.0), name=tall.name)  # e.g. two .osim "subject"s
+    a, b = urdf_for(tall, rig=True), urdf_for(short, rig=True)
+    assert a != b and a.read_text() == urdf_text(tall, True) and b.read_text() == urdf_text(short, True)
+    assert urdf_for(tall, rig=True) == a  # the same body: the same file, not rewritten
+    assert not list(tmp_path.glob(".gaitlab-cache/.*.tmp"))  # written whole, then renamed

@@ -20,6 +20,7 @@ recording (rerun) and the figures (matplotlib) are imported after the loop, not 
 
 from __future__ import annotations
 
+import hashlib
 import time
 import traceback
 from dataclasses import asdict, dataclass, field
@@ -33,7 +34,7 @@ from gaitlab.errors import GaitlabError
 from gaitlab.experiments import lifecycle
 from gaitlab.experiments.interrupts import deferred_interrupts, interrupted_stage
 from gaitlab.jsonable import to_jsonable
-from gaitlab.model import BodySpec, preset, write_urdf
+from gaitlab.model import BodySpec, preset, urdf_text, write_urdf
 from gaitlab.output.background import Background
 from gaitlab.output.rundir import RunDir, Stage
 from gaitlab.sim.feedback import Feedback
@@ -84,13 +85,15 @@ def urdf_for(spec: BodySpec, rig: bool) -> Path:
     """The URDF of ``spec``: the committed file for the default preset, else a generated one.
 
     Generated URDFs go to ``.gaitlab-cache/`` in the working directory (also when gaitlab
-    is installed without its ``urdf/`` folder).
+    is installed without its ``urdf/`` folder), named by the body's name and a hash of the file's
+    text: two bodies of one name (two subjects' models) run side by side never load each other's.
     """
     name = "wilson_rig.urdf" if rig else "wilson.urdf"
     if spec == preset("wilson") and (URDF_DIR / name).is_file():
         return URDF_DIR / name
-    path = Path(".gaitlab-cache") / f"{spec.name}{'_rig' if rig else ''}.urdf"
-    return write_urdf(spec, path, rig=rig)
+    digest = hashlib.sha1(urdf_text(spec, rig).encode()).hexdigest()[:12]
+    path = Path(".gaitlab-cache") / f"{spec.name}{'_rig' if rig else ''}-{digest}.urdf"
+    return path if path.is_file() else write_urdf(spec, path, rig=rig)
 
 
 def _simulate(sim_def: Simulation, label: str) -> tuple[SimLog, dict, dict]:

@@ -14,6 +14,8 @@ values are the trunk origin's position in the world.
 
 from __future__ import annotations
 
+import os
+
 from pathlib import Path
 
 from gaitlab.model.body import LEG_JOINTS, SIDES, BodySpec, joint_axis, joint_limits_rad
@@ -199,10 +201,16 @@ def urdf_text(spec: BodySpec, rig: bool = False) -> str:
 
 
 def write_urdf(spec: BodySpec, path: Path, rig: bool = False) -> Path:
-    """Write the URDF of ``spec`` to ``path`` and return the path."""
+    """Write the URDF of ``spec`` to ``path`` and return the path.
+
+    Written to a temporary file beside it and renamed into place, so a process loading ``path``
+    while another writes it reads a whole file, never a partial one.
+    """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(urdf_text(spec, rig))
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    tmp.write_text(urdf_text(spec, rig))
+    os.replace(tmp, path)
     return path
 
 
