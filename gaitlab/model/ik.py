@@ -39,7 +39,7 @@ import numpy as np
 from gaitlab.errors import InputError
 from gaitlab.model.body import LEG_JOINTS, SIDES, BodySpec, joint_axis, joint_limits_rad
 from gaitlab.model.geometry import joint_origins_m, link_coms_m, lumped_link_inertials
-from gaitlab.rotations import axis_matrices, compose, rotate
+from gaitlab.rotations import compose, rotate
 
 # Link frames returned by :func:`leg_link_frames`: :data:`gaitlab.model.geometry.LEG_LINKS` (chain order).
 
@@ -57,6 +57,22 @@ def _axis_signs(side: str) -> np.ndarray:
             raise InputError(f"ik: joint {side}_{joint} axis {tuple(axis)} is not ±{base}; the closed form needs it")
         signs.append(axis[k])
     return np.array(signs)
+
+
+def _turn(rotation: np.ndarray, axis, angle_rad) -> np.ndarray:
+    """``rotation @ R(axis, angle)`` for ``axis`` ± a base axis (…, 3, 3): two columns mixed by cos and sin
+    (the same product as :func:`gaitlab.rotations.compose` with :func:`gaitlab.rotations.axis_matrices`, to
+    rounding, without forming the rotations)."""
+    axis = np.asarray(axis, float)
+    i = int(np.argmax(np.abs(axis)))
+    angle = np.asarray(angle_rad, float) * axis[i]
+    j, k = (i + 1) % 3, (i + 2) % 3
+    out = np.array(np.broadcast_to(rotation, np.broadcast_shapes(np.shape(rotation), angle.shape + (3, 3))))
+    c, s = np.cos(angle)[..., None], np.sin(angle)[..., None]
+    col_j, col_k = out[..., :, j].copy(), out[..., :, k].copy()
+    out[..., :, j] = c * col_j + s * col_k
+    out[..., :, k] = c * col_k - s * col_j
+    return out
 
 
 def _side_index(side: str) -> str:
@@ -103,12 +119,12 @@ def leg_link_frames(spec: BodySpec, side: str, q_leg_rad, position_trunk_in_worl
     positions, rotations = [], []
     for k, joint in enumerate(LEG_JOINTS):
         p = p + rotate(rot, np.array(offsets[joint]))
-        rot = compose(rot, axis_matrices(joint_axis(side, joint), q[..., k]))
+        rot = _turn(rot, joint_axis(side, joint), q[..., k])
         positions.append(p)
         rotations.append(rot)
     positions.append(p + rotate(rot, np.array(offsets["toe"])))
     toe = np.broadcast_to(np.asarray(toe_rad, float), q.shape[:-1])
-    rotations.append(compose(rot, axis_matrices(joint_axis(side, "toe"), toe)))
+    rotations.append(_turn(rot, joint_axis(side, "toe"), toe))
     return np.stack(positions, axis=-2), np.stack(rotations, axis=-3)
 
 
@@ -172,8 +188,7 @@ def leg_ik(spec: BodySpec, side: str, position_trunk_in_world_m, rotation_trunk_
     alpha = np.angle(np.exp(1j * (np.arctan2(v_x, v_z) - np.arctan2(u_x, u_z))))  # ankle pitch
 
     # Hip: Rz(psi) Rx(phi) Ry(beta) = R_foot Rx(-gamma) Ry(-(kappa + alpha)).
-    m = compose(compose(rot, axis_matrices(np.array([1.0, 0, 0]), -gamma)),
-                axis_matrices(np.array([0, 1.0, 0]), -(kappa + alpha)))
+    m = _turn(_turn(rot, (1.0, 0.0, 0.0), -gamma), (0.0, 1.0, 0.0), -(kappa + alpha))
     phi = np.arctan2(m[..., 2, 1], np.hypot(m[..., 2, 0], m[..., 2, 2]))
     beta = np.arctan2(-m[..., 2, 0], m[..., 2, 2])
     psi = np.arctan2(-m[..., 0, 1], m[..., 1, 1])

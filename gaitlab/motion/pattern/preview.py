@@ -35,6 +35,8 @@ footholds in double support.
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 from scipy.linalg import solve_discrete_are
 from scipy.signal import correlate
@@ -57,13 +59,21 @@ def cart_table_matrices(dt_s: float, com_height_m: float,
 
 def preview_gains(dt_s: float, com_height_m: float, horizon_s: float = 1.6, q_error: float = 1.0,
                   r_input: float = 1e-6, gravity_m_s2: float = STANDARD_GRAVITY_M_S2):
-    """Optimal preview gains.
+    """Optimal preview gains (computed once per set of arguments: a walk's plan and its correction use the same).
 
     Returns
     -------
     g_i : float, integral gain on the ZMP error; g_x : (3,) state gain;
     g_d : (N_L,) preview gains on p_ref[k+1 .. k+N_L], N_L = horizon_s / dt_s.
     """
+    g_i, g_x, g_d = _preview_gains(float(dt_s), float(com_height_m), float(horizon_s), float(q_error),
+                                   float(r_input), float(gravity_m_s2))
+    return g_i, g_x.copy(), g_d.copy()
+
+
+@lru_cache(maxsize=16)
+def _preview_gains(dt_s: float, com_height_m: float, horizon_s: float, q_error: float, r_input: float,
+                   gravity_m_s2: float):
     a, b, c = cart_table_matrices(dt_s, com_height_m, gravity_m_s2)
     a_aug = np.block([[np.eye(1), c @ a], [np.zeros((3, 1)), a]])
     b_aug = np.vstack([c @ b, b])
@@ -101,17 +111,21 @@ def preview_track(zmp_reference_m, dt_s: float, com_height_m: float, horizon_s: 
     padded = np.concatenate([ref, np.full(len(g_d) + 1, ref[-1])])
     # feed-forward Σ_j G_d[j] Δp_ref[k+j], j = 1..N_L, for every k at once
     preview = correlate(np.diff(padded), g_d, mode="valid")[: len(ref)]
-    x = np.array([ref[0], 0.0, 0.0])
-    dx = np.zeros(3)
-    u = 0.0
-    states = np.empty((len(ref), 3))
-    zmp = np.empty(len(ref))
-    for k in range(len(ref)):
-        states[k] = x
-        zmp[k] = c[0] @ x
-        u += -g_i * (zmp[k] - ref[k]) - g_x @ dx - preview[k]
-        x_next = a @ x + b[:, 0] * u
-        dx, x = x_next - x, x_next
+    # the recursion itself on Python floats (A, B, C written out: a 3×3 NumPy product per sample costs ~10x)
+    (a01, a02), a12 = a[0, 1:], a[1, 2]
+    b0, b1, b2 = b[:, 0]
+    c2 = c[0, 2]
+    gx0, gx1, gx2 = (float(v) for v in g_x)
+    x0, x1, x2 = float(ref[0]), 0.0, 0.0
+    d0 = d1 = d2 = u = 0.0
+    out = []
+    for r, pre in zip(ref.tolist(), preview.tolist()):
+        out.append((x0, x1, x2))
+        u += -g_i * ((x0 + c2 * x2) - r) - (gx0 * d0 + gx1 * d1 + gx2 * d2) - pre
+        n0, n1, n2 = x0 + a01 * x1 + a02 * x2 + b0 * u, x1 + a12 * x2 + b1 * u, x2 + b2 * u
+        d0, d1, d2, x0, x1, x2 = n0 - x0, n1 - x1, n2 - x2, n0, n1, n2
+    states = np.array(out, float).reshape(len(ref), 3)
+    zmp = states @ c[0]
     return states, zmp
 
 
