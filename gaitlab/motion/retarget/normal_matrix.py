@@ -7,9 +7,9 @@ side and each leg's rows stay within a sample, so ``T`` is banded, half-bandwidt
 the window's footholds (tens of unknowns) and ``C`` their coupling (a foothold with the samples
 of its stance). A general sparse LU of ``A`` fills in between the footholds' rows; instead,
 
-    T = L Lᵀ (banded Cholesky, LAPACK ``pbtrf``),   Z = T⁻¹ C   (``pbtrs``),
-    (F − Cᵀ Z) x_F = b_F − Cᵀ T⁻¹ b_T   (the footholds' Schur complement, dense, small),
-    x_T = T⁻¹ (b_T − C x_F),
+    T = L Lᵀ (banded Cholesky, LAPACK ``pbtrf``),   [Z, y] = T⁻¹ [C, b_T]   (one ``pbtrs``),
+    (F − Cᵀ Z) x_F = b_F − Cᵀ y   (the footholds' Schur complement, dense, small),
+    x_T = y − Z x_F,
 
 which costs O(n · (band² + band · footholds)) and O(n · footholds) memory for n trunk samples.
 The products with ``C`` are sparse (each foothold meets only its stance's samples) and nothing
@@ -45,7 +45,8 @@ class NormalMatrix:
         return cls(band, a[:n_trunk, n_trunk:].tocsr(), a[n_trunk:, n_trunk:].toarray())
 
     def copy(self) -> "NormalMatrix":
-        return NormalMatrix(self.band.copy(), self.coupling.copy(), self.feet.copy())
+        """A copy to add to (the coupling shared: it is replaced, never changed in place)."""
+        return NormalMatrix(self.band.copy(), self.coupling, self.feet.copy())
 
     def solve(self, b: np.ndarray) -> np.ndarray:
         """``x`` with ``A x = b``."""
@@ -61,10 +62,15 @@ class NormalMatrix:
         if self.coupling.shape[1] == 0:
             return trunk_solve(b)
         coupling_t = self.coupling.T.tocsr()
-        z = trunk_solve(self.coupling.toarray(order="F"))
+        # one banded solve for Z = T⁻¹ C and y = T⁻¹ b_T together; then x_T = y − Z x_F
+        rhs = np.zeros((n_trunk, self.coupling.shape[1] + 1), order="F")
+        self.coupling.toarray(out=rhs[:, :-1])
+        rhs[:, -1] = b[:n_trunk]
+        zy = trunk_solve(rhs)
+        z, y = zy[:, :-1], zy[:, -1]
         schur = self.feet - coupling_t @ z
-        feet = solve(schur, b[n_trunk:] - coupling_t @ trunk_solve(b[:n_trunk]), assume_a="pos")
-        return np.concatenate([trunk_solve(b[:n_trunk] - self.coupling @ feet), feet])
+        feet = solve(schur, b[n_trunk:] - coupling_t @ y, assume_a="pos")
+        return np.concatenate([y - np.einsum("ij,j->i", z, feet), feet])  # einsum: no threaded BLAS
 
 
 __all__ = ["NormalMatrix"]

@@ -78,7 +78,8 @@ def swing_lift(spec, legs, t, stance, ankle_rel, rotation_rel, trunk, dt_s, para
         swing = ~stance[:, k]
         if not swing.any():
             continue
-        q, _ = legs.ik(s, ankle_rel[s], rotation_rel[s])
+        q = np.zeros((n, 6))  # the swing samples' angles (the IK is per sample: the stance ones are not needed)
+        q[swing] = legs.ik(s, ankle_rel[s][swing], rotation_rel[s][swing])[0]
         for a, b in true_runs(swing):
             t0 = t[a - 1] if a > 0 else -math.inf
             t1 = t[b] if b < n else math.inf

@@ -138,6 +138,50 @@ class _Window:
     column: dict[str, np.ndarray]  # per side, (stances,) first column of each free foothold, −1 if held
 
 
+@dataclass(frozen=True)
+class _LegLayout:
+    """One side's stance samples in a window: local index ``ii``, stance index ``ids``, global ``samples``;
+    ``free`` those whose foothold is an unknown here, ``foot`` its first column among the footholds (and
+    ``ii_free`` their local index)."""
+
+    ii: np.ndarray
+    ids: np.ndarray
+    samples: np.ndarray
+    free: np.ndarray
+    foot: np.ndarray
+    ii_free: np.ndarray
+
+
+class _CouplingPattern:
+    """The trunk–foothold coupling's sparsity (the linear rows' and the legs' blocks'), built once per window
+    and pass: each iteration writes the legs' values into it (no sparse sum, no re-sorting)."""
+
+    def __init__(self, base: sp.csr_matrix, layout: list):
+        shape = base.shape
+        rows, cols = [], []
+        for legs in layout:  # per stance sample with a free foothold: rows 3 ii + (0, 1, 2), columns foot + (0, 1)
+            rows.append(((3 * legs.ii_free[:, None, None] + np.arange(3)[:, None]) + 0 * np.arange(2)).ravel())
+            cols.append((legs.foot[:, None, None] + np.arange(2) + 0 * np.arange(3)[:, None]).ravel())
+        rows, cols = np.concatenate(rows + [np.zeros(0, int)]), np.concatenate(cols + [np.zeros(0, int)])
+        base = base.tocoo()
+        pattern = sp.csr_matrix((np.ones(len(base.row) + len(rows)), (np.concatenate([base.row, rows]),
+                                                                      np.concatenate([base.col, cols]))), shape=shape)
+        pattern.sum_duplicates()
+        pattern.sort_indices()
+        keys = np.repeat(np.arange(shape[0]), np.diff(pattern.indptr)) * shape[1] + pattern.indices
+        self.shape, self.indices, self.indptr = shape, pattern.indices, pattern.indptr
+        self.base_data = np.zeros(len(keys))
+        np.add.at(self.base_data, np.searchsorted(keys, base.row * shape[1] + base.col), base.data)
+        self.leg_position = np.searchsorted(keys, rows * shape[1] + cols)
+
+    def with_legs(self, values: list) -> sp.csr_matrix:
+        """The coupling with the legs' blocks ``values`` (per side, (m, 3, 2), the layout's order) added."""
+        data = self.base_data.copy()
+        if values:
+            data += np.bincount(self.leg_position, np.concatenate([v.ravel() for v in values]), minlength=len(data))
+        return sp.csr_matrix((data, self.indices, self.indptr), shape=self.shape)
+
+
 class TrunkSolver:
     """Gauss–Newton on the trunk path and the footholds, window by window (module docstring).
 
@@ -152,6 +196,7 @@ class TrunkSolver:
         self.lock = np.array([j in SAGITTAL_LOCK for j in LEG_JOINTS]) if sagittal else np.zeros(6, bool)
         self._stance_starts = {s: np.array([a for a, _ in timing.stances[s]], int) for s in SIDES}
         self.windows = self._windows()
+        self._layouts: dict = {}  # per window, the legs' layout (the same every pass)
 
     def _windows(self) -> list[_Window]:
         n, timing, p = self.n, self.timing, self.params
@@ -206,12 +251,14 @@ class TrunkSolver:
         linear, offset = self._linear_rows(w, targets, trunk, footholds)  # r_lin = linear @ x + offset
         base = NormalMatrix.from_sparse((linear.T @ linear + REGULARISATION * sp.identity(n_var, format="csr")).tocsr(),
                                         n_trunk)
+        legs = self._leg_layout(w)
+        coupling = _CouplingPattern(base.coupling, legs)  # the legs' trunk–foothold blocks: where they go, once
         linear_t = linear.T.tocsr()
         for _ in range(self.params.iterations):
             x = self._unknowns(w, trunk, footholds)
             normal = base.copy()
             gradient = linear_t @ (linear @ x + offset)  # the residual first: its terms cancel
-            self._add_legs(w, targets, trunk, footholds, normal, gradient)
+            self._add_legs(w, legs, targets, trunk, footholds, normal, gradient, coupling)
             step = normal.solve(-gradient)
             trunk[w.start:w.end] += step[:n_trunk].reshape(-1, 3)
             for s in SIDES:
@@ -226,53 +273,66 @@ class TrunkSolver:
             x[w.column[s][w.free[s]][:, None] + np.arange(2)] = footholds[s][w.free[s], :2]
         return x
 
-    def _add_legs(self, w: _Window, targets: TrunkTargets, trunk, footholds, normal: NormalMatrix,
-                  gradient: np.ndarray) -> None:
+    def _leg_layout(self, w: _Window) -> list:
+        """Per side, the window's stance samples and where their blocks go (the same every pass: kept)."""
+        key = (w.start, w.end)
+        if key not in self._layouts:
+            n_trunk = 3 * (w.end - w.start)
+            out = []
+            for s in SIDES:
+                ids = self.timing.stance_id[s][w.start:w.end]
+                ii = np.flatnonzero(ids >= 0)
+                ids = ids[ii]
+                foot = w.column[s][ids] - n_trunk  # the foothold's first unknown among the footholds; < 0: held
+                free = foot >= 0
+                out.append(_LegLayout(ii, ids, ii + w.start, free, foot[free], ii[free]))
+            self._layouts[key] = out
+        return self._layouts[key]
+
+    def _add_legs(self, w: _Window, layout: list, targets: TrunkTargets, trunk, footholds, normal: NormalMatrix,
+                  gradient: np.ndarray, coupling: "_CouplingPattern") -> None:
         """Add the legs' rows' ``JᵀJ`` to ``normal`` and ``Jᵀ r`` to ``gradient`` at the current unknowns:
-        per stance sample a 5×5 block in its trunk position (3) and its foothold (2)."""
+        per stance sample a 5×5 block in its trunk position (3) and its foothold (2). With ``J_a`` the rows'
+        derivative w.r.t. the ankle relative to the trunk (``foothold + offset − trunk``), the block is
+        ``[[G, −G₂], [−G₂ᵀ, G₂₂]]`` with ``G = J_aᵀ J_a`` (its first two columns, rows: ``G₂``, ``G₂₂``; the
+        foothold's y column 0 in the sagittal retarget)."""
         n_trunk = 3 * (w.end - w.start)
         n_feet = len(gradient) - n_trunk
         reach_weight = self.params.reach_weight_rad_per_m
         keep = ~self.lock
-        for k, s in enumerate(SIDES):
-            ids = self.timing.stance_id[s][w.start:w.end]
-            ii = np.flatnonzero(ids >= 0)
-            if len(ii) == 0:
+        joint_weight = np.asarray(self.params.leg_joint_weights, float)[keep][None, :]
+        leg_values = []
+        for k, (s, legs) in enumerate(zip(SIDES, layout)):
+            if len(legs.ii) == 0:
                 continue
-            ids, samples = ids[ii], ii + w.start
+            ids, samples, ii = legs.ids, legs.samples, legs.ii
             ankle_rel = footholds[s][ids] + targets.ankle_offset_in_world_m[s][samples] - trunk[samples]
             q, short, dq, dshort = self.legs.ik_with_jacobian(s, ankle_rel, targets.rotation_stance[s][samples])
-            weight = np.asarray(self.params.leg_joint_weights, float)[keep][None, :]
+            weight = joint_weight
             if targets.leg_row_weight is not None:  # per sample: how much this stance leg's angles count
                 weight = weight * targets.leg_row_weight[samples, k][:, None]
             res = weight * (q - targets.q_ref_rad[samples, 6 * k:6 * k + 6])[:, keep]
-            dres = weight[:, :, None] * dq[:, keep]
             rows_r = np.concatenate([res, reach_weight * short[:, None]], axis=1)  # (m, rows)
-            rows_j = np.concatenate([dres, reach_weight * dshort[:, None, :]], axis=1)  # ∂/∂ankle_rel
-            jac = np.zeros(rows_j.shape[:2] + (5,))  # unknowns: trunk x, y, z, foothold x, y
-            jac[:, :, :3] = -rows_j  # ankle_rel = foothold + offset − trunk
-            jac[:, :, 3:] = rows_j[:, :, :2]
-            if self.sagittal:
-                jac[:, :, 4] = 0.0
-            jac_t = np.swapaxes(jac, 1, 2)
-            block = jac_t @ jac  # (m, 5, 5)
-            g = (jac_t @ rows_r[:, :, None])[:, :, 0]  # (m, 5)
+            rows_j = np.concatenate([weight[:, :, None] * dq[:, keep], reach_weight * dshort[:, None, :]],
+                                    axis=1)  # ∂/∂ankle_rel, (m, rows, 3)
+            rows_jt = np.swapaxes(rows_j, 1, 2)
+            gram = rows_jt @ rows_j  # (m, 3, 3)
+            g_ankle = (rows_jt @ rows_r[:, :, None])[:, :, 0]  # (m, 3)
             for r in range(3):  # trunk: each sample's 3×3 block on the band's diagonals 0–2 (lower part)
-                gradient[3 * ii + r] += g[:, r]
+                gradient[3 * ii + r] -= g_ankle[:, r]
                 for c in range(r + 1):
-                    normal.band[r - c, 3 * ii + c] += block[:, r, c]
-            foot = w.column[s][ids] - n_trunk  # the foothold's first unknown among the footholds; < 0: held
-            free = foot >= 0
-            foot, block, g, ii = foot[free], block[free], g[free], ii[free]
-            rows = (3 * ii[:, None, None] + np.arange(3)[:, None]) + 0 * np.arange(2)  # (m, 3, 2)
-            cols = foot[:, None, None] + np.arange(2) + 0 * np.arange(3)[:, None]
-            normal.coupling = normal.coupling + sp.csr_matrix(
-                (block[:, :3, 3:].ravel(), (rows.ravel(), cols.ravel())), shape=normal.coupling.shape)
-            for r in range(2):
-                gradient[n_trunk:] += np.bincount(foot + r, g[:, 3 + r], minlength=n_feet)
-                for c in range(2):
-                    normal.feet += np.bincount((foot + r) * n_feet + foot + c, block[:, 3 + r, 3 + c],
+                    normal.band[r - c, 3 * ii + c] += gram[:, r, c]
+            free = legs.free
+            feet_axes = 1 if self.sagittal else 2
+            foot, gram, g_ankle = legs.foot, gram[free], g_ankle[free]
+            leg_values.append(-gram[:, :, :2] if not self.sagittal else
+                              np.concatenate([-gram[:, :, :1], np.zeros((len(gram), 3, 1))], axis=2))
+            for r in range(feet_axes):
+                gradient[n_trunk:] += np.bincount(foot + r, g_ankle[:, r], minlength=n_feet)
+                for c in range(feet_axes):
+                    normal.feet += np.bincount((foot + r) * n_feet + foot + c, gram[:, r, c],
                                                minlength=n_feet * n_feet).reshape(n_feet, n_feet)
+        normal.coupling = coupling.with_legs(leg_values)
 
     def _linear_rows(self, w: _Window, targets: TrunkTargets, trunk, footholds):
         """The smoothness, balance and sagittal rows of window ``w``: ``(J (sparse), r0)`` with the residual
