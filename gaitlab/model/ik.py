@@ -111,28 +111,36 @@ def leg_link_frames(spec: BodySpec, side: str, q_leg_rad, position_trunk_in_worl
     positions : (..., 7, 3) link frame origins in the world, m.
     rotations : (..., 7, 3, 3) link orientations in the world.
     """
+    positions, rotations = zip(*_chain_frames(spec, side, q_leg_rad, position_trunk_in_world_m,
+                                              rotation_trunk_in_world, toe_rad))
+    return np.stack(positions, axis=-2), np.stack(rotations, axis=-3)
+
+
+def _chain_frames(spec: BodySpec, side: str, q_leg_rad, position_trunk_in_world_m, rotation_trunk_in_world,
+                  toe_rad=0.0, links: int = 7):
+    """The first ``links`` link frames of :func:`leg_link_frames`, one ``(position, rotation)`` at a time."""
     side = _side_index(side)
     q = np.asarray(q_leg_rad, dtype=float)
     p = np.broadcast_to(np.asarray(position_trunk_in_world_m, float), q.shape[:-1] + (3,))
     rot = np.broadcast_to(np.asarray(rotation_trunk_in_world, float), q.shape[:-1] + (3, 3))
     offsets = joint_origins_m(spec, side)  # joint origin in the parent frame
-    positions, rotations = [], []
-    for k, joint in enumerate(LEG_JOINTS):
+    for k, joint in enumerate(LEG_JOINTS[:links]):
         p = p + rotate(rot, np.array(offsets[joint]))
         rot = _turn(rot, joint_axis(side, joint), q[..., k])
-        positions.append(p)
-        rotations.append(rot)
-    positions.append(p + rotate(rot, np.array(offsets["toe"])))
-    toe = np.broadcast_to(np.asarray(toe_rad, float), q.shape[:-1])
-    rotations.append(_turn(rot, joint_axis(side, "toe"), toe))
-    return np.stack(positions, axis=-2), np.stack(rotations, axis=-3)
+        yield p, rot
+    if links > len(LEG_JOINTS):
+        toe = np.broadcast_to(np.asarray(toe_rad, float), q.shape[:-1])
+        yield p + rotate(rot, np.array(offsets["toe"])), _turn(rot, joint_axis(side, "toe"), toe)
 
 
 def foot_pose(spec: BodySpec, side: str, q_leg_rad, position_trunk_in_world_m,
               rotation_trunk_in_world) -> tuple[np.ndarray, np.ndarray]:
-    """Ankle-centre position (..., 3) m and foot rotation (..., 3, 3) in the world."""
-    positions, rotations = leg_link_frames(spec, side, q_leg_rad, position_trunk_in_world_m, rotation_trunk_in_world)
-    return positions[..., 5, :].copy(), rotations[..., 5, :, :].copy()  # copies: not views that keep all 7 links
+    """Ankle-centre position (..., 3) m and foot rotation (..., 3, 3) in the world (the chain to the foot
+    only: no stack of every link)."""
+    for position, rotation in _chain_frames(spec, side, q_leg_rad, position_trunk_in_world_m,
+                                            rotation_trunk_in_world, links=len(LEG_JOINTS)):
+        pass
+    return position, rotation
 
 
 def leg_ik(spec: BodySpec, side: str, position_trunk_in_world_m, rotation_trunk_in_world,

@@ -30,7 +30,7 @@ import numpy as np
 
 from gaitlab.model.body import SIDES, BodySpec
 from gaitlab.model.contact import ContactModel
-from gaitlab.model.dynamics import BodyModel, ContactForce
+from gaitlab.model.dynamics import CHUNK_SAMPLES, BodyModel, ContactForce
 from gaitlab.model.geometry import link_coms_m
 from gaitlab.motion.ground_reaction import LOADED_N, ReactionModel, cop_step_on_sole, planned_reaction
 from gaitlab.motion.retarget.pipeline import ReplayPlan
@@ -216,11 +216,14 @@ def feedforward(plan: ReplayPlan, spec: BodySpec, model: BodyModel, *, contact: 
     spring = -toe_stiffness_nm_rad * plan.toe_rad
     # a force F on the trunk, pushed by a planted leg against the ground at its centre of pressure:
     # τ = −(∂p_cop/∂q)ᵀ F (the ankle then holds the moment the force has about it)
-    jac = model.point_jacobians(configurations, tuple(f"{s}_foot" for s in SIDES), cops)
+    del velocity, acceleration  # (the memory of a long trial: the Jacobians next are the largest arrays)
     leg_jacobian_t = np.zeros((n, 12, 3))
-    for k in range(len(SIDES)):
-        leg = slice(6 * k, 6 * k + 6)
-        leg_jacobian_t[:, leg, :] = -np.swapaxes(jac[:, k, :, leg], 1, 2)
+    for start in range(0, n, CHUNK_SAMPLES):  # in chunks: the (N, 2, 3, 14) Jacobians never whole
+        rows = slice(start, start + CHUNK_SAMPLES)
+        jac = model.point_jacobians(configurations[rows], tuple(f"{s}_foot" for s in SIDES), cops[rows])
+        for k in range(len(SIDES)):
+            leg = slice(6 * k, 6 * k + 6)
+            leg_jacobian_t[rows, leg, :] = -np.swapaxes(jac[:, k, :, leg], 1, 2)
     jacobian_t = np.repeat(plan.load_share, 6, axis=1)[:, :, None] * leg_jacobian_t
     trunk_com = trunk + np.array(link_coms_m(spec)["trunk"])
     return FeedForward(tau_nm=model.joint_torques(generalized), qd_rad_s=np.gradient(plan.q_rad, dt, axis=0),

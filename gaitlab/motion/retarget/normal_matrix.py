@@ -55,8 +55,8 @@ class NormalMatrix:
         if info != 0:
             raise ArithmeticError(f"trunk solve: normal matrix not positive definite (LAPACK pbtrf info {info})")
 
-        def trunk_solve(rhs):
-            x, _ = dpbtrs(factor, rhs, lower=1)
+        def trunk_solve(rhs, overwrite=False):
+            x, _ = dpbtrs(factor, rhs, lower=1, overwrite_b=overwrite)
             return x
 
         if self.coupling.shape[1] == 0:
@@ -66,11 +66,36 @@ class NormalMatrix:
         rhs = np.zeros((n_trunk, self.coupling.shape[1] + 1), order="F")
         self.coupling.toarray(out=rhs[:, :-1])
         rhs[:, -1] = b[:n_trunk]
-        zy = trunk_solve(rhs)
+        zy = trunk_solve(rhs, overwrite=True)  # in place: a (trunk × footholds) array fewer
         z, y = zy[:, :-1], zy[:, -1]
         schur = self.feet - coupling_t @ z
         feet = solve(schur, b[n_trunk:] - coupling_t @ y, assume_a="pos")
         return np.concatenate([y - np.einsum("ij,j->i", z, feet), feet])  # einsum: no threaded BLAS
 
 
-__all__ = ["NormalMatrix"]
+class CouplingPattern:
+    """``C``'s sparsity, the given entries' and those at ``(rows, cols)`` (the trunk solve's legs' blocks), built
+    once: :meth:`with_values` writes values there each iteration (no sparse sum, no re-sorting)."""
+
+    def __init__(self, base: sp.csr_matrix, rows: np.ndarray, cols: np.ndarray):
+        shape = base.shape
+        base = base.tocoo()
+        pattern = sp.csr_matrix((np.ones(len(base.row) + len(rows)), (np.concatenate([base.row, rows]),
+                                                                      np.concatenate([base.col, cols]))), shape=shape)
+        pattern.sum_duplicates()
+        pattern.sort_indices()
+        keys = np.repeat(np.arange(shape[0]), np.diff(pattern.indptr)) * shape[1] + pattern.indices
+        self.shape, self.indices, self.indptr = shape, pattern.indices, pattern.indptr
+        self.base_data = np.zeros(len(keys))
+        np.add.at(self.base_data, np.searchsorted(keys, base.row * shape[1] + base.col), base.data)
+        self.position = np.searchsorted(keys, np.asarray(rows) * shape[1] + np.asarray(cols))
+
+    def with_values(self, values: list) -> sp.csr_matrix:
+        """``C`` plus ``values`` (arrays whose elements, raveled and concatenated, are those at ``(rows, cols)``)."""
+        data = self.base_data.copy()
+        if values:
+            data += np.bincount(self.position, np.concatenate([v.ravel() for v in values]), minlength=len(data))
+        return sp.csr_matrix((data, self.indices, self.indptr), shape=self.shape)
+
+
+__all__ = ["CouplingPattern", "NormalMatrix"]

@@ -50,7 +50,7 @@ import scipy.sparse as sp
 
 from gaitlab.model.body import LEG_JOINTS, SAGITTAL_LOCK, SIDES
 from gaitlab.motion.retarget.footholds import TrunkPath
-from gaitlab.motion.retarget.normal_matrix import NormalMatrix
+from gaitlab.motion.retarget.normal_matrix import CouplingPattern, NormalMatrix
 from gaitlab.motion.retarget.plan import RetargetParams
 from gaitlab.motion.retarget.reach import ReachLimitedLegs
 
@@ -144,42 +144,8 @@ class _LegLayout:
     ``free`` those whose foothold is an unknown here, ``foot`` its first column among the footholds (and
     ``ii_free`` their local index)."""
 
-    ii: np.ndarray
-    ids: np.ndarray
-    samples: np.ndarray
-    free: np.ndarray
-    foot: np.ndarray
-    ii_free: np.ndarray
-
-
-class _CouplingPattern:
-    """The trunk–foothold coupling's sparsity (the linear rows' and the legs' blocks'), built once per window
-    and pass: each iteration writes the legs' values into it (no sparse sum, no re-sorting)."""
-
-    def __init__(self, base: sp.csr_matrix, layout: list):
-        shape = base.shape
-        rows, cols = [], []
-        for legs in layout:  # per stance sample with a free foothold: rows 3 ii + (0, 1, 2), columns foot + (0, 1)
-            rows.append(((3 * legs.ii_free[:, None, None] + np.arange(3)[:, None]) + 0 * np.arange(2)).ravel())
-            cols.append((legs.foot[:, None, None] + np.arange(2) + 0 * np.arange(3)[:, None]).ravel())
-        rows, cols = np.concatenate(rows + [np.zeros(0, int)]), np.concatenate(cols + [np.zeros(0, int)])
-        base = base.tocoo()
-        pattern = sp.csr_matrix((np.ones(len(base.row) + len(rows)), (np.concatenate([base.row, rows]),
-                                                                      np.concatenate([base.col, cols]))), shape=shape)
-        pattern.sum_duplicates()
-        pattern.sort_indices()
-        keys = np.repeat(np.arange(shape[0]), np.diff(pattern.indptr)) * shape[1] + pattern.indices
-        self.shape, self.indices, self.indptr = shape, pattern.indices, pattern.indptr
-        self.base_data = np.zeros(len(keys))
-        np.add.at(self.base_data, np.searchsorted(keys, base.row * shape[1] + base.col), base.data)
-        self.leg_position = np.searchsorted(keys, rows * shape[1] + cols)
-
-    def with_legs(self, values: list) -> sp.csr_matrix:
-        """The coupling with the legs' blocks ``values`` (per side, (m, 3, 2), the layout's order) added."""
-        data = self.base_data.copy()
-        if values:
-            data += np.bincount(self.leg_position, np.concatenate([v.ravel() for v in values]), minlength=len(data))
-        return sp.csr_matrix((data, self.indices, self.indptr), shape=self.shape)
+    ii: np.ndarray; ids: np.ndarray; samples: np.ndarray  # noqa: E702
+    free: np.ndarray; foot: np.ndarray; ii_free: np.ndarray  # noqa: E702
 
 
 class TrunkSolver:
@@ -252,7 +218,11 @@ class TrunkSolver:
         base = NormalMatrix.from_sparse((linear.T @ linear + REGULARISATION * sp.identity(n_var, format="csr")).tocsr(),
                                         n_trunk)
         legs = self._leg_layout(w)
-        coupling = _CouplingPattern(base.coupling, legs)  # the legs' trunk–foothold blocks: where they go, once
+        # the legs' trunk–foothold blocks, per stance sample with a free foothold rows 3 ii + (0, 1, 2), columns
+        # foot + (0, 1): where they go, once
+        coupling = CouplingPattern(base.coupling, np.concatenate(
+            [((3 * g.ii_free[:, None, None] + np.arange(3)[:, None]) + 0 * np.arange(2)).ravel() for g in legs]),
+            np.concatenate([(g.foot[:, None, None] + np.arange(2) + 0 * np.arange(3)[:, None]).ravel() for g in legs]))
         linear_t = linear.T.tocsr()
         for _ in range(self.params.iterations):
             x = self._unknowns(w, trunk, footholds)
@@ -290,7 +260,7 @@ class TrunkSolver:
         return self._layouts[key]
 
     def _add_legs(self, w: _Window, layout: list, targets: TrunkTargets, trunk, footholds, normal: NormalMatrix,
-                  gradient: np.ndarray, coupling: "_CouplingPattern") -> None:
+                  gradient: np.ndarray, coupling: CouplingPattern) -> None:
         """Add the legs' rows' ``JᵀJ`` to ``normal`` and ``Jᵀ r`` to ``gradient`` at the current unknowns:
         per stance sample a 5×5 block in its trunk position (3) and its foothold (2). With ``J_a`` the rows'
         derivative w.r.t. the ankle relative to the trunk (``foothold + offset − trunk``), the block is
@@ -323,8 +293,7 @@ class TrunkSolver:
                 for c in range(r + 1):
                     normal.band[r - c, 3 * ii + c] += gram[:, r, c]
             free = legs.free
-            feet_axes = 1 if self.sagittal else 2
-            foot, gram, g_ankle = legs.foot, gram[free], g_ankle[free]
+            foot, gram, g_ankle, feet_axes = legs.foot, gram[free], g_ankle[free], 1 if self.sagittal else 2
             leg_values.append(-gram[:, :, :2] if not self.sagittal else
                               np.concatenate([-gram[:, :, :1], np.zeros((len(gram), 3, 1))], axis=2))
             for r in range(feet_axes):
@@ -332,7 +301,7 @@ class TrunkSolver:
                 for c in range(feet_axes):
                     normal.feet += np.bincount((foot + r) * n_feet + foot + c, gram[:, r, c],
                                                minlength=n_feet * n_feet).reshape(n_feet, n_feet)
-        normal.coupling = coupling.with_legs(leg_values)
+        normal.coupling = coupling.with_values(leg_values)
 
     def _linear_rows(self, w: _Window, targets: TrunkTargets, trunk, footholds):
         """The smoothness, balance and sagittal rows of window ``w``: ``(J (sparse), r0)`` with the residual
