@@ -31,7 +31,7 @@ from gaitlab.errors import InputError
 from gaitlab.model.body import ACTUATED_JOINTS, SAGITTAL_LOCK, SIDES
 from gaitlab.motion.retarget.pipeline import RetargetParams, retarget, source_plan
 from gaitlab.motion.retarget.reach import ReachLimitedLegs
-from gaitlab.motion.retarget.normal_matrix import NormalMatrix
+from gaitlab.motion.retarget.normal_matrix import CouplingPattern, NormalMatrix
 from gaitlab.motion.trials.trial import JointTrial
 from gaitlab.runlength import true_runs as runs
 from replays import (DT, PARAMS, SPEC, clip_trial, com_fn, plan_of, planned_feet, rig_model, reach_shortening_m,
@@ -320,6 +320,25 @@ def test_normal_matrix_block_elimination_solves_the_system():
     x = NormalMatrix.from_sparse(sp.csr_matrix(a), n_trunk).solve(b)
     np.testing.assert_allclose(a @ x, b, atol=1e-9 * np.abs(b).max())
     np.testing.assert_allclose(x, np.linalg.solve(a, b), rtol=1e-8, atol=1e-10)
+
+
+def test_coupling_pattern_is_the_sparse_sum():
+    """The trunk solve writes the legs' blocks into a fixed sparsity pattern once per window and pass: each
+    iteration's coupling must be exactly the base coupling plus those blocks (entries shared with the base,
+    entries of their own, held footholds' rows absent), as the sparse sum gives it."""
+    import scipy.sparse as sp
+    rng = np.random.default_rng(4)
+    shape = (90, 6)
+    base = sp.random(*shape, density=0.1, random_state=5, format="csr")
+    rows, cols = rng.integers(0, shape[0], 40), rng.integers(0, shape[1], 40)
+    keep = np.unique(rows * shape[1] + cols, return_index=True)[1]  # the legs' entries are distinct
+    rows, cols = rows[keep], cols[keep]
+    pattern = CouplingPattern(base, rows, cols)
+    for _ in range(2):  # reused: the base is not changed by an iteration
+        values = rng.normal(size=len(rows))
+        got = pattern.with_values([values[:7], values[7:]])
+        want = base + sp.csr_matrix((values, (rows, cols)), shape=shape)
+        np.testing.assert_array_equal(got.toarray(), want.toarray())
 
 
 # ------------------------------------------------------------------------ bad input
