@@ -173,8 +173,11 @@ def leg_ik(spec: BodySpec, side: str, position_trunk_in_world_m, rotation_trunk_
     r_f = np.asarray(rotation_foot_in_world, float)
     r_t_inv = np.swapaxes(r_t, -1, -2)
     hip = p_t + rotate(r_t, np.array([0.0, spec.hip_y_m(side), 0.0]))
-    rot = compose(r_t_inv, r_f)  # foot in the trunk frame
-    p = rotate(r_t_inv, p_f - hip)  # ankle relative to the hip centre, trunk frame
+    if r_t.shape == (3, 3) and np.array_equal(r_t, np.eye(3)):  # trunk upright: the products are the identity's
+        rot, p = r_f, p_f - hip
+    else:
+        rot = compose(r_t_inv, r_f)  # foot in the trunk frame
+        p = rotate(r_t_inv, p_f - hip)  # ankle relative to the hip centre, trunk frame
     r = -rotate(np.swapaxes(rot, -1, -2), p)  # hip centre in the foot frame (Ali's p')
     l1, l2 = spec.thigh_length_m, spec.shank_length_m
 

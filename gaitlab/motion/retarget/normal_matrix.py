@@ -7,14 +7,15 @@ side and each leg's rows stay within a sample, so ``T`` is banded, half-bandwidt
 the window's footholds (tens of unknowns) and ``C`` their coupling (a foothold with the samples
 of its stance). A general sparse LU of ``A`` fills in between the footholds' rows; instead,
 
-    T = L Lᵀ (banded Cholesky, LAPACK ``pbtrf``),   [Z, y] = T⁻¹ [C, b_T]   (one ``pbtrs``),
-    (F − Cᵀ Z) x_F = b_F − Cᵀ y   (the footholds' Schur complement, dense, small),
-    x_T = y − Z x_F,
+    T = L Lᵀ (banded Cholesky, LAPACK ``pbtrf``),   [W, w] = L⁻¹ [C, b_T]   (forward substitution, ``tbtrs``),
+    (F − Wᵀ W) x_F = b_F − Wᵀ w   (the footholds' Schur complement, dense, small),
+    x_T = L⁻ᵀ (w − W x_F)   (one back substitution),
 
-which costs O(n · (band² + band · footholds)) and O(n · footholds) memory for n trunk samples.
-The products with ``C`` are sparse (each foothold meets only its stance's samples) and nothing
-goes through a threaded BLAS product: on a loaded machine OpenBLAS's threads made ``WᵀW`` of a
-12 s window take 0.2–0.7 s instead of 10 ms.
+which costs O(n · (band² + band · footholds + footholds²)) and O(n · footholds) memory for n trunk
+samples. A foothold's column of ``C`` is zero before its stance, and so is its column of ``W``:
+its forward substitution starts there (the trailing block of ``L``), about half the work of a
+full ``T⁻¹ C``. The products with ``W`` are NumPy's ``einsum`` (no threaded BLAS product: on a
+loaded machine OpenBLAS's threads made ``WᵀW`` of a 12 s window take 0.2–0.7 s instead of 10 ms).
 Units: those of the caller's unknowns.
 """
 
@@ -23,7 +24,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 from scipy.linalg import solve
-from scipy.linalg.lapack import dpbtrf, dpbtrs
+from scipy.linalg.lapack import dpbtrf, dpbtrs, dtbtrs
 
 
 class NormalMatrix:
@@ -49,28 +50,30 @@ class NormalMatrix:
         return NormalMatrix(self.band.copy(), self.coupling, self.feet.copy())
 
     def solve(self, b: np.ndarray) -> np.ndarray:
-        """``x`` with ``A x = b``."""
+        """``x`` with ``A x = b`` (module docstring)."""
         n_trunk = self.band.shape[1]
         factor, info = dpbtrf(self.band, lower=1)
         if info != 0:
             raise ArithmeticError(f"trunk solve: normal matrix not positive definite (LAPACK pbtrf info {info})")
-
-        def trunk_solve(rhs, overwrite=False):
-            x, _ = dpbtrs(factor, rhs, lower=1, overwrite_b=overwrite)
-            return x
-
         if self.coupling.shape[1] == 0:
-            return trunk_solve(b)
-        coupling_t = self.coupling.T.tocsr()
-        # one banded solve for Z = T⁻¹ C and y = T⁻¹ b_T together; then x_T = y − Z x_F
-        rhs = np.zeros((n_trunk, self.coupling.shape[1] + 1), order="F")
-        self.coupling.toarray(out=rhs[:, :-1])
-        rhs[:, -1] = b[:n_trunk]
-        zy = trunk_solve(rhs, overwrite=True)  # in place: a (trunk × footholds) array fewer
-        z, y = zy[:, :-1], zy[:, -1]
-        schur = self.feet - coupling_t @ z
-        feet = solve(schur, b[n_trunk:] - coupling_t @ y, assume_a="pos")
-        return np.concatenate([y - np.einsum("ij,j->i", z, feet), feet])  # einsum: no threaded BLAS
+            return dpbtrs(factor, b, lower=1)[0]
+        coupling = self.coupling.tocsc()
+        coupling.sort_indices()
+        n_feet = coupling.shape[1]
+        w = np.zeros((n_trunk, n_feet + 1), order="F")  # [W, w_b] = L⁻¹ [C, b_T], in place
+        coupling.toarray(out=w[:, :-1])
+        w[:, -1] = b[:n_trunk]
+        counts = np.diff(coupling.indptr)
+        first = np.where(counts > 0, coupling.indices[np.minimum(coupling.indptr[:-1], max(coupling.nnz - 1, 0))],
+                         n_trunk)
+        for j, start in enumerate(np.append(first, 0)):  # a foothold's column is 0 before its first sample
+            if start < n_trunk:
+                w[start:, j:j + 1] = dtbtrs(factor[:, start:], w[start:, j:j + 1], uplo="L")[0]
+        w_c, w_b = w[:, :-1], w[:, -1]
+        schur = self.feet - np.einsum("ri,rj->ij", w_c, w_c)  # einsum: no threaded BLAS
+        feet = solve(schur, b[n_trunk:] - np.einsum("ri,r->i", w_c, w_b), assume_a="pos")
+        trunk = dtbtrs(factor, (w_b - np.einsum("ri,i->r", w_c, feet))[:, None], uplo="L", trans="T")[0][:, 0]
+        return np.concatenate([trunk, feet])
 
 
 class CouplingPattern:
