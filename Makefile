@@ -26,8 +26,9 @@ $(STAMP): pyproject.toml
 install: $(STAMP) ## Create .venv and install gaitlab with its test tools
 
 TEST_WORKERS ?= auto
-test: $(STAMP) ## Run the test suite on every core (pytest-xdist; TEST_WORKERS=0: in this process)
-	$(PY) -m pytest -n $(TEST_WORKERS) --dist loadfile
+PYTEST_ARGS ?=
+test: $(STAMP) ## Run the test suite on every core (pytest-xdist; TEST_WORKERS=0: in this process; PYTEST_ARGS=--durations=20)
+	$(PY) -m pytest -n $(TEST_WORKERS) --dist loadfile $(PYTEST_ARGS)
 
 lint: $(STAMP) ## Lint the package and the tests (ruff: pycodestyle, pyflakes, import order)
 	$(VENV)/bin/ruff check gaitlab tests

@@ -23,3 +23,11 @@ REPO = Path(__file__).resolve().parents[1]
 @pytest.fixture(scope="session")
 def urdf_dir() -> Path:
     return REPO / "urdf"
+
+
+@pytest.fixture
+def no_figures():
+    """The test's runs draw no figure (tests/no_figures.py: for tests that never read one)."""
+    from no_figures import figures_off
+    with figures_off():
+        yield

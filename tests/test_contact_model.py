@@ -29,7 +29,7 @@ def test_the_replay_is_planned_for_the_simulators_contact():
     assert abs(mass_from_force - model.body_mass_kg) < 0.005 * model.body_mass_kg
 
 
-def test_the_walk_is_planned_and_simulated_with_one_contact_model(tmp_path):
+def test_the_walk_is_planned_and_simulated_with_one_contact_model(tmp_path, no_figures):
     params = SimParams(contact=SOFT)
     result = experiment_1(steps=4, params=params, out=tmp_path / "walk")
     assert result.extra["plan"].contact is params.contact

@@ -90,7 +90,7 @@ def test_cog_sways_toward_each_support_foot(walk) -> None:
         assert toward.mean() > 0.0
 
 
-def test_stabilizer_recovers_from_a_push(tmp_path) -> None:
+def test_stabilizer_recovers_from_a_push(tmp_path, no_figures) -> None:
     """The same lateral push with and without the stabilizer: with it the CoM comes back within 15 mm
     of its plan and the walk goes on (measured: 11 mm at most); on joint impedance alone the trunk
     drifts off and falls (measured: 148 mm off 1 s later, tilted over 20° before its second step)."""
@@ -107,7 +107,7 @@ def test_stabilizer_recovers_from_a_push(tmp_path) -> None:
     assert alone.status == "fell"
 
 
-def test_the_thesis_lipm_pattern_walks_twenty_steps(tmp_path) -> None:
+def test_the_thesis_lipm_pattern_walks_twenty_steps(tmp_path, no_figures) -> None:
     """The 3D-LIPM pattern (flat feet) at the same pace meets issue 11's bounds with its 80 ms linear ZMP
     transfer at each switch (gaitlab.motion.pattern.walk.LIPM_DOUBLE_SUPPORT_S). Measured: 0.60 m/s, ZMP vs plan
     6.2 mm RMS (4.8 single, 14.6 double support), peak 1.32 body weights, touch-down torque peaks 0.58 × the

@@ -21,7 +21,9 @@ STRIDES = 5
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory):
     out = tmp_path_factory.mktemp("exp3") / "run"
-    result = experiments.experiment_3(strides=STRIDES, out=out)
+    from no_figures import figures_off
+    with figures_off():  # no test here reads a figure
+        result = experiments.experiment_3(strides=STRIDES, out=out)
     return result.extra["baseline"], result
 
 
@@ -144,7 +146,8 @@ def _write_csv(path) -> None:
     ("deepmimic-clip", None, True, "auto", (-1, "format")),
     ("deepmimic-clip", False, False, "option", (-1, "format")),
 ])
-def test_config_records_the_pelvis_and_knee_choices_applied(tmp_path, source, option, applied, pelvis_source, knee):
+def test_config_records_the_pelvis_and_knee_choices_applied(tmp_path, no_figures, source, option, applied,
+                                                             pelvis_source, knee):
     trial_path = None
     if source.startswith("opensim"):
         trial_path = tmp_path / "trial.mot"
@@ -165,7 +168,7 @@ def test_config_records_the_pelvis_and_knee_choices_applied(tmp_path, source, op
     assert config["meta"]["pelvis_compensation"] is applied and "time_offset_s" in config["meta"]
 
 
-def test_explicit_knee_sign_is_applied_and_recorded(tmp_path):
+def test_explicit_knee_sign_is_applied_and_recorded(tmp_path, no_figures):
     trial_path = tmp_path / "trial.mot"
     _write_gait2392_mot(trial_path, pelvis=False)
     with pytest.raises(InputError, match=r"trial\.mot: [lr]_knee reaches -\d+ deg.*sign"):  # flexion as extension

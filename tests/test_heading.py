@@ -263,7 +263,7 @@ def test_a_straight_walk_is_replayed_whole_and_unchanged():
     assert seg.replayed_s == pytest.approx((0.45, 0.45 + plain.duration_s))
 
 
-def test_experiment_2_on_the_turn_reports_what_it_left_out(tmp_path, capsys):
+def test_experiment_2_on_the_turn_reports_what_it_left_out(tmp_path, capsys, no_figures):
     """``gaitlab experiment 2`` on a short turning clip: exit 0, one warning line naming the span
     replayed and those left out, metrics.json ``trial.segments`` and config.json
     ``trial.segmentation`` saying the same, the run as long as the straight stretch."""

@@ -148,10 +148,11 @@ def test_signal_during_the_simulation(signum, tmp_path):
 
 def test_sigint_while_the_outputs_are_written(tmp_path):
     """Interrupted after the simulation: the simulated data are written first (signals.parquet and a valid
-    recording, every step), the figures left off, honest status and stage, no half-written file left behind."""
+    recording, every step), the figures left off, honest status and stage, no half-written file left behind.
+    Five strides (three whole ones analysed) are enough: the outputs of any run take seconds to write."""
     folder = tmp_path / "run"
-    proc = start(["experiment", "2", "--strides", "8", "--out", str(folder)], tmp_path)
-    wait_for(folder / "signals.parquet", proc, poll_s=0.005)
+    proc = start(["experiment", "2", "--strides", "5", "--out", str(folder)], tmp_path)
+    wait_for(folder / "signals.parquet", proc, timeout_s=180, poll_s=0.005)
     proc.send_signal(signal.SIGINT)
     code, out, err = finish(proc)
     metrics = assert_interrupted_run(folder, code, out, err)
@@ -159,7 +160,7 @@ def test_sigint_while_the_outputs_are_written(tmp_path):
     assert metrics["stopped"]["stage"] == "write" and metrics["stopped"]["signal"] == "SIGINT"
     assert "signals.parquet and recording.rrd written first" in metrics["stopped"]["reason"]
     assert_simulated_data_kept(folder, metrics)
-    assert "gait" in metrics and metrics["gait"]["left"]["strides"] >= 6  # the metrics of what was simulated
+    assert "gait" in metrics and metrics["gait"]["left"]["strides"] >= 3  # the metrics of what was simulated
 
 
 def test_sigterm_while_the_plan_is_made(tmp_path):

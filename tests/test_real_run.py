@@ -30,7 +30,9 @@ pytestmark = pytest.mark.skipif(not (DEV / "run200_ik.mot").is_file(), reason="d
 def validated(tmp_path_factory):
     from gaitlab.cli import main
     out = tmp_path_factory.mktemp("run") / "run"
-    assert main(["experiment", "2", "--trial", str(DEV / "run200_ik.mot"), "--out", str(out)]) == 0
+    from no_figures import figures_off
+    with figures_off():  # no test here reads the run's figures (validate draws its own)
+        assert main(["experiment", "2", "--trial", str(DEV / "run200_ik.mot"), "--out", str(out)]) == 0
     assert main(["validate", str(out), "--grf", str(DEV / "run200_grf.mot"), "--map", "1=r,2=l",
                  "--body-mass", "72.84"]) == 0
     return json.loads((out / "metrics.json").read_text()), json.loads((out / "validation.json").read_text())

@@ -24,7 +24,9 @@ pytestmark = pytest.mark.skipif(not (DEV / "coordinates.sto").is_file(), reason=
 def validated(tmp_path_factory):
     from gaitlab.cli import main
     out = tmp_path_factory.mktemp("real") / "run"
-    assert main(["experiment", "2", "--trial", str(DEV / "coordinates.sto"), "--out", str(out)]) == 0
+    from no_figures import figures_off
+    with figures_off():  # no test here reads the run's figures (validate draws its own)
+        assert main(["experiment", "2", "--trial", str(DEV / "coordinates.sto"), "--out", str(out)]) == 0
     assert main(["validate", str(out), "--grf", str(DEV / "grf_walk.mot")]) == 0
     metrics = json.loads((out / "metrics.json").read_text())
     validation = json.loads((out / "validation.json").read_text())

@@ -109,7 +109,7 @@ def test_a_new_kind_appears_in_the_cli_the_sweep_and_the_bench(dummy_kind, tmp_p
     assert set(stages) <= {"load", "plan", "simulate", "analyse", "write"} and "load" in stages  # its claim's stage
 
 
-def test_experiment_1_servo_motor_acts_and_is_recorded(tmp_path, capsys):
+def test_experiment_1_servo_motor_acts_and_is_recorded(tmp_path, capsys, no_figures):
     out = tmp_path / "motor"
     code = main(["experiment", "1", "--steps", "4", "--servo", "motor", "--out", str(out)])
     assert code in (0, 1)  # a fall is a result of the thesis's angles-only walk, not an error
@@ -122,7 +122,7 @@ def test_experiment_1_servo_motor_acts_and_is_recorded(tmp_path, capsys):
     assert "feedforward_peak_abs_nm" not in metrics["walk"]  # no feed-forward on the motor
 
 
-def test_the_analysis_parameters_reach_the_analysis(tmp_path):
+def test_the_analysis_parameters_reach_the_analysis(tmp_path, no_figures):
     from gaitlab.analysis.params import AnalysisParams
     result = registry.run("stand", duration_s=1.0, analysis=AnalysisParams(derivative="central"), out=tmp_path / "s")
     assert result.status == "ok"
@@ -147,7 +147,7 @@ def test_options_are_checked_by_type_before_anything_runs():
     assert StandOptions().sim_params.servo is Servo.MOTOR and WalkOptions().sim_params.servo is Servo.IMPEDANCE
 
 
-def test_a_subject_model_gives_the_body_and_is_recorded(tmp_path, capsys):
+def test_a_subject_model_gives_the_body_and_is_recorded(tmp_path, capsys, no_figures):
     from synthetic_osim import total_mass_kg, write_osim
     model = write_osim(tmp_path / "subject.osim")
     out = tmp_path / "stand"

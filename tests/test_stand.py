@@ -61,9 +61,11 @@ def test_out_dir_that_is_not_empty_is_refused(tmp_path, capsys):
 def light_and_heavy(tmp_path_factory):
     from gaitlab import experiments
     root = tmp_path_factory.mktemp("stand_mass")
-    return {mass: experiments.stand(preset_name="anthropometric", mass_kg=mass, duration_s=1.0,
-                                    out=root / f"m{mass:.0f}")
-            for mass in (40.0, 120.0)}
+    from no_figures import figures_off
+    with figures_off():  # the standing figures are checked on stand_run
+        return {mass: experiments.stand(preset_name="anthropometric", mass_kg=mass, duration_s=1.0,
+                                        out=root / f"m{mass:.0f}")
+                for mass in (40.0, 120.0)}
 
 
 def test_light_and_heavy_subjects_stand_in_the_same_phases(light_and_heavy):

@@ -34,8 +34,10 @@ pytestmark = pytest.mark.skipif(not all((DEV / f).is_file() for f in FILES),
 def validated(tmp_path_factory):
     from gaitlab.cli import main
     out = tmp_path_factory.mktemp("subject") / "run"
-    assert main(["experiment", "2", "--trial", str(DEV / "coordinates.sto"),
-                 "--subject", str(DEV / "subject_walk_armless.osim"), "--out", str(out)]) == 0
+    from no_figures import figures_off
+    with figures_off():  # no test here reads the run's figures (validate draws its own)
+        assert main(["experiment", "2", "--trial", str(DEV / "coordinates.sto"),
+                     "--subject", str(DEV / "subject_walk_armless.osim"), "--out", str(out)]) == 0
     assert main(["validate", str(out), "--grf", str(DEV / "grf_walk.mot"), "--id", str(DEV / "inverse_dynamics.sto"),
                  "--window", "0.55", "1.70"]) == 0
     return json.loads((out / "metrics.json").read_text()), json.loads((out / "validation.json").read_text())

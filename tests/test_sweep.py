@@ -173,7 +173,8 @@ def test_dask_local_cluster_gives_the_local_executors_results(local_sweep, tmp_p
     pytest.importorskip("distributed")
     config, root, table = local_sweep
     cfg = _write_config(tmp_path / "good.toml", CONFIG.replace('"default", "bad.csv"', '"default"'))
-    dask_root, dask_table = sweep.sweep(cfg, out=tmp_path / "dask", jobs=2, executor="dask")
+    # One dask worker: the claim is the same physics through dask, not parallelism (one interpreter fewer).
+    dask_root, dask_table = sweep.sweep(cfg, out=tmp_path / "dask", jobs=1, executor="dask")
     local = _physics(table[table["status"] == "ok"]).drop(columns=["error"])
     remote = _physics(dask_table).drop(columns=["error"])
     assert list(remote["status"]) == ["ok", "ok"]

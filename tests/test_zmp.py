@@ -146,8 +146,10 @@ WRONG_G_RMS_MM = 5.0
 def walk_at_g9(tmp_path_factory):
     from gaitlab.experiments import experiment_1
     from gaitlab.sim.params import SimParams
-    return experiment_1(steps=6, params=SimParams(contact=ContactModel(gravity_m_s2=9.0)),
-                        out=tmp_path_factory.mktemp("g9") / "run")
+    from no_figures import figures_off
+    with figures_off():  # no test here reads a figure
+        return experiment_1(steps=6, params=SimParams(contact=ContactModel(gravity_m_s2=9.0)),
+                            out=tmp_path_factory.mktemp("g9") / "run")
 
 
 def _single_support_rms_mm(signals) -> tuple[float, int]:
