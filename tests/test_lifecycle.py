@@ -137,7 +137,8 @@ def test_a_sigkilled_run_is_reported_dead_by_validate_and_a_rerun(tmp_path):
     line = one_line_error(code, err, str(folder), "died", "stage simulate", "pass --overwrite")
     assert "is in progress" not in line and out == ""
     assert (folder / "RUNNING").exists()  # untouched by the refused rerun
-    again = start(["stand", "--duration", "3", "--out", str(folder), "--overwrite"], tmp_path)
+    # --overwrite replaces it: a 1 s stand is enough to finish ok over the dead run's folder
+    again = start(["stand", "--duration", "1", "--out", str(folder), "--overwrite"], tmp_path)
     code, out, err = finish(again, timeout_s=180)
     assert code == 0, err
     assert json.loads((folder / "metrics.json").read_text())["status"] == "ok"

@@ -6,6 +6,8 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass
 
+import numpy as np
+import pandas as pd
 import pytest
 
 from gaitlab.cli import main
@@ -15,7 +17,8 @@ from gaitlab.experiments.options import LockedReplayOptions, ReplayOptions, Stan
 from gaitlab.experiments.runner import RUNS_ROOT, RunResult
 from gaitlab.jsonable import to_jsonable
 from gaitlab.output.rundir import RunDir
-from gaitlab.sim.params import Servo, SimParams
+from gaitlab.model import ACTUATED_JOINTS
+from gaitlab.sim.params import Servo, SimParams, torque_limits_nm
 
 
 @dataclass(frozen=True)
@@ -118,8 +121,17 @@ def test_experiment_1_servo_motor_acts_and_is_recorded(tmp_path, capsys, no_figu
     assert config["options"]["steps"] == 4
     assert config["balance"] is None  # the stabilizer belongs to the impedance walk
     metrics = json.loads((out / "metrics.json").read_text())
-    assert metrics["status"] in ("ok", "fell") and metrics["sim"]["steps"] > 100  # it walked on the motor
+    # It walked on the motor (measured: 4.5 s, all 4 steps, before the trunk tilted past 20°).
+    assert metrics["status"] in ("ok", "fell") and metrics["sim"]["steps"] > 2000
     assert "feedforward_peak_abs_nm" not in metrics["walk"]  # no feed-forward on the motor
+    # The motor acted within its clamp (measured: both knees at their 300 N·m), and the legs carried the body:
+    # the feet's total normal force over the first 2 s is the body weight within 2 % (measured 1.000).
+    table = pd.read_parquet(out / "signals.parquet")
+    torques_nm = table[[f"torque_{j}_nm" for j in ACTUATED_JOINTS]].to_numpy()
+    assert (np.abs(torques_nm) <= torque_limits_nm(SimParams(servo="motor")) * (1 + 1e-9)).all()
+    assert np.abs(torques_nm).max() > 0.5 * SimParams().torque_limit_nm
+    weight_n = metrics["analysis"]["body_weight_n"]
+    assert table["total_normal_force_n"].iloc[:2000].mean() == pytest.approx(weight_n, rel=0.02)
 
 
 def test_the_analysis_parameters_reach_the_analysis(tmp_path, no_figures):

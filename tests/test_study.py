@@ -88,8 +88,10 @@ def write_synthetic_run(root: Path, *, locked=(), trial_path: str | None = None,
 def clip_run(tmp_path_factory):
     """One short real replay (the embedded clip, experiment 2, 2 strides)."""
     from gaitlab.experiments import experiment_2
+    from no_figures import figures_off
     out = tmp_path_factory.mktemp("study_clip") / "clip"
-    experiment_2(strides=2, out=out)
+    with figures_off():  # the study draws its own figures from the run's signals
+        experiment_2(strides=2, out=out)
     return out
 
 
