@@ -6,6 +6,8 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass
 
+import numpy as np
+import pandas as pd
 import pytest
 
 from gaitlab.cli import main
@@ -15,7 +17,8 @@ from gaitlab.experiments.options import LockedReplayOptions, ReplayOptions, Stan
 from gaitlab.experiments.runner import RUNS_ROOT, RunResult
 from gaitlab.jsonable import to_jsonable
 from gaitlab.output.rundir import RunDir
-from gaitlab.sim.params import Servo, SimParams
+from gaitlab.model import ACTUATED_JOINTS
+from gaitlab.sim.params import Servo, SimParams, torque_limits_nm
 
 
 @dataclass(frozen=True)
@@ -109,7 +112,7 @@ def test_a_new_kind_appears_in_the_cli_the_sweep_and_the_bench(dummy_kind, tmp_p
     assert set(stages) <= {"load", "plan", "simulate", "analyse", "write"} and "load" in stages  # its claim's stage
 
 
-def test_experiment_1_servo_motor_acts_and_is_recorded(tmp_path, capsys):
+def test_experiment_1_servo_motor_acts_and_is_recorded(tmp_path, capsys, no_figures):
     out = tmp_path / "motor"
     code = main(["experiment", "1", "--steps", "4", "--servo", "motor", "--out", str(out)])
     assert code in (0, 1)  # a fall is a result of the thesis's angles-only walk, not an error
@@ -118,11 +121,20 @@ def test_experiment_1_servo_motor_acts_and_is_recorded(tmp_path, capsys):
     assert config["options"]["steps"] == 4
     assert config["balance"] is None  # the stabilizer belongs to the impedance walk
     metrics = json.loads((out / "metrics.json").read_text())
-    assert metrics["status"] in ("ok", "fell") and metrics["sim"]["steps"] > 100  # it walked on the motor
+    # It walked on the motor (measured: 4.5 s, all 4 steps, before the trunk tilted past 20°).
+    assert metrics["status"] in ("ok", "fell") and metrics["sim"]["steps"] > 2000
     assert "feedforward_peak_abs_nm" not in metrics["walk"]  # no feed-forward on the motor
+    # The motor acted within its clamp (measured: both knees at their 300 N·m), and the legs carried the body:
+    # the feet's total normal force over the first 2 s is the body weight within 2 % (measured 1.000).
+    table = pd.read_parquet(out / "signals.parquet")
+    torques_nm = table[[f"torque_{j}_nm" for j in ACTUATED_JOINTS]].to_numpy()
+    assert (np.abs(torques_nm) <= torque_limits_nm(SimParams(servo="motor")) * (1 + 1e-9)).all()
+    assert np.abs(torques_nm).max() > 0.5 * SimParams().torque_limit_nm
+    weight_n = metrics["analysis"]["body_weight_n"]
+    assert table["total_normal_force_n"].iloc[:2000].mean() == pytest.approx(weight_n, rel=0.02)
 
 
-def test_the_analysis_parameters_reach_the_analysis(tmp_path):
+def test_the_analysis_parameters_reach_the_analysis(tmp_path, no_figures):
     from gaitlab.analysis.params import AnalysisParams
     result = registry.run("stand", duration_s=1.0, analysis=AnalysisParams(derivative="central"), out=tmp_path / "s")
     assert result.status == "ok"
@@ -147,7 +159,7 @@ def test_options_are_checked_by_type_before_anything_runs():
     assert StandOptions().sim_params.servo is Servo.MOTOR and WalkOptions().sim_params.servo is Servo.IMPEDANCE
 
 
-def test_a_subject_model_gives_the_body_and_is_recorded(tmp_path, capsys):
+def test_a_subject_model_gives_the_body_and_is_recorded(tmp_path, capsys, no_figures):
     from synthetic_osim import total_mass_kg, write_osim
     model = write_osim(tmp_path / "subject.osim")
     out = tmp_path / "stand"
