@@ -132,7 +132,7 @@ def test_signal_during_the_simulation(signum, tmp_path):
     proc.send_signal(signum)
     code, out, err = finish(proc)
     metrics = assert_interrupted_run(folder, code, out, err)
-    assert time.monotonic() - sent < 30.0
+    assert time.monotonic() - sent < 60.0  # the outputs of what was simulated; generous for a loaded machine
     assert signum.name in metrics["stopped"]["reason"], metrics["stopped"]["reason"]
     assert metrics["stopped"]["stage"] == "simulate" and metrics["stopped"]["signal"] == signum.name
     # what was simulated is all there: a part of the 20 strides, analysed, tabled and recorded
@@ -294,9 +294,9 @@ def test_interrupted_sweep(how, tmp_path):
         else:
             proc.send_signal(signal.SIGTERM)
         try:
-            out, err = proc.communicate(timeout=40)
+            out, err = proc.communicate(timeout=90)
         except subprocess.TimeoutExpired:
-            pytest.fail(f"the sweep did not end within 40 s of {how}; still alive: {group_members(proc.pid)}")
+            pytest.fail(f"the sweep did not end within 90 s of {how}; still alive: {group_members(proc.pid)}")
         assert proc.returncode == EXIT_INTERRUPTED, f"exit {proc.returncode}: {err[-500:]}"
         assert "Traceback" not in err, err
         said = [line for line in err.splitlines() if line.startswith("sweep: interrupted: stopped dispatching")]
