@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 from matplotlib.colors import to_hex
 from matplotlib.figure import Figure
+from matplotlib.ticker import AutoLocator
 
 from gaitlab.analysis.signals import SIDE_WORD
 from gaitlab.output.rundir import atomic_path
@@ -60,8 +61,35 @@ def rows(n: int, max_points: int = MAX_POINTS) -> np.ndarray:
     return out if n == 0 or out[-1] == n - 1 else np.r_[out, n - 1]
 
 
+class InViewLocator(AutoLocator):
+    """matplotlib's default tick locator, less the ticks outside the view limits.
+
+    The default one also returns a tick beyond each end of the axis, which matplotlib builds (a
+    tick is five artists: a quarter of a figure's drawing time) and then does not draw. The kept
+    ticks are the same values, so the figure's pixels are the same (a tick at an end within a
+    ``1e-9`` of the axis' span is kept, as matplotlib draws it).
+    """
+
+    def __call__(self):
+        lo, hi = sorted(self.axis.get_view_interval())
+        locs = super().__call__()
+        slack = 1e-9 * (hi - lo)
+        return locs[(locs >= lo - slack) & (locs <= hi + slack)]
+
+
+def in_view_ticks(fig: Figure) -> None:
+    """Swap each axis' default locator (``AutoLocator``) for :class:`InViewLocator` (fixed ticks are kept)."""
+    for ax in fig.axes:
+        for axis in (ax.xaxis, ax.yaxis):
+            if type(axis.get_major_locator()) is AutoLocator and axis.get_scale() == "linear":
+                axis.set_major_locator(InViewLocator())
+
+
 def save(fig: Figure, path: Path | str) -> Path:
-    """Write ``fig`` as a PNG at :data:`DPI` to ``path`` (atomically, parents created); returns the path."""
+    """Write ``fig`` as a PNG at :data:`DPI` to ``path`` (atomically, parents created); returns the path.
+
+    Ticks are located by :class:`InViewLocator` (the same ticks, fewer built)."""
+    in_view_ticks(fig)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     with atomic_path(path) as tmp:
@@ -79,4 +107,4 @@ def figure(width_in: float, height_in: float, **margins) -> Figure:
 
 __all__ = ["DPI", "MAX_POINTS", "PNG_COMPRESS_LEVEL", "PHASE_COLOR", "PHASE_RGB", "SIDE_COLOR", "SIDE_RGB",
            "SIDE_RGB_LIGHT",
-           "SIDE_WORD", "STATE_RGB", "STYLE", "figure", "rows", "save"]
+           "SIDE_WORD", "STATE_RGB", "STYLE", "InViewLocator", "figure", "in_view_ticks", "rows", "save"]
