@@ -11,7 +11,7 @@ import pytest
 from test_record import synthetic_run
 
 from gaitlab.analysis.signals import PHASE_S
-from gaitlab.output.style import DPI, PHASE_COLOR
+from gaitlab.output.style import DPI, PHASE_COLOR, InViewLocator, envelope_rows
 from gaitlab.output.figures import (
     comparison_overlay, draw_zmp_path_top_view, stance_footprints, write_standard_figures,
 )
@@ -101,3 +101,48 @@ def test_comparison_overlay_draws_each_run_in_its_own_colour(walk, tmp_path):
     for p in paths:
         assert _png_size(p)[0] > 0
         assert _has_colour(p, "tab:blue") and _has_colour(p, "tab:orange"), p.name
+
+
+def test_decimated_line_keeps_every_bins_extremes_and_a_one_sample_spike():
+    """A 60 s line at 1 kHz drawn on 1,000 pixel columns: each column's min and max survive (a force spike stays)."""
+    t = np.arange(60_000) * 0.001
+    rng = np.random.default_rng(3)
+    y = 700 + 300 * np.sin(2 * np.pi * t) + rng.normal(0, 5, t.size)
+    y[31_234] = 4_000.0  # a one-sample spike of several body weights
+    y[40_000:40_050] = np.nan  # a gap (nothing touching)
+    n_bins = 1000
+    keep = envelope_rows(t, y, n_bins)
+    assert np.all(np.diff(keep) > 0) and keep[0] == 0 and keep[-1] == t.size - 1
+    assert keep.size <= 5 * n_bins
+    assert 31_234 in keep
+    assert np.isnan(y[keep]).any()  # the gap is still a gap
+    bins = np.minimum((t * (n_bins / t[-1])).astype(int), n_bins - 1)
+    for name, reduce in (("min", np.fmin.reduceat), ("max", np.fmax.reduceat)):
+        starts = np.flatnonzero(np.r_[True, np.diff(bins) != 0])
+        whole = reduce(y, starts)
+        kept_starts = np.searchsorted(bins[keep], bins[starts])
+        kept = reduce(y[keep], kept_starts)
+        np.testing.assert_array_equal(kept, whole, err_msg=name)
+    assert np.array_equal(envelope_rows(t[:3000], y[:3000], n_bins), np.arange(3000))  # short lines: every sample
+
+
+def test_in_view_locator_draws_the_same_pixels_with_fewer_ticks_built():
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+    t = np.linspace(0.0, 3.8, 500)
+    for y in (np.sin(7 * t) * 0.12 - 0.01, 95 * np.cos(3 * t) - 40, 2.0 + 6.0 * t / 3.8):
+        pictures, built = [], []
+        for in_view in (False, True):
+            fig = Figure(figsize=(3, 2), dpi=60)
+            ax = fig.subplots()
+            ax.plot(t, y)
+            ax.grid(True)
+            if in_view:
+                ax.xaxis.set_major_locator(InViewLocator())
+                ax.yaxis.set_major_locator(InViewLocator())
+            canvas = FigureCanvasAgg(fig)
+            canvas.draw()
+            pictures.append(np.asarray(canvas.buffer_rgba()).copy())
+            built.append(len(ax.xaxis.majorTicks) + len(ax.yaxis.majorTicks))
+        np.testing.assert_array_equal(pictures[1], pictures[0])
+        assert built[1] < built[0]

@@ -3,8 +3,9 @@
 Every function takes the run's :class:`SimLog` and :class:`GaitSignals` (and an output
 path) and returns the path it wrote. Figures use matplotlib's object API
 (:class:`matplotlib.figure.Figure`, no pyplot state), so they are safe to draw from
-any thread and never open a window. Lines are decimated to at most :data:`gaitlab.output.style.MAX_POINTS`
-samples for speed; phase bands use the exact phase changes. Double support (both feet
+any thread and never open a window. Time lines are decimated to the pixel columns of their axes
+(:func:`gaitlab.output.style.trace`: a one-sample force spike stays visible), top-view paths to at most
+:data:`gaitlab.output.style.MAX_POINTS` samples; phase bands use the exact phase changes. Double support (both feet
 on the ground) is shaded grey in the time plots.
 """
 
@@ -20,7 +21,7 @@ from matplotlib.patches import Patch, Polygon
 from gaitlab.analysis.signals import PHASE_LABELS, PHASE_NAMES, PHASE_S, GaitSignals
 from gaitlab.analysis.support import convex_hull_xy
 from gaitlab.model.body import SIDES, SWITCHES, BodySpec
-from gaitlab.output.style import PHASE_COLOR, SIDE_COLOR, SIDE_WORD, STYLE, figure, rows, save
+from gaitlab.output.style import PHASE_COLOR, SIDE_COLOR, SIDE_WORD, STYLE, figure, rows, save, trace
 from gaitlab.runlength import runs
 from gaitlab.sim.simlog import SimLog
 
@@ -50,16 +51,17 @@ def _n(log: SimLog) -> int:
 def zmp_vs_time(log: SimLog, signals: GaitSignals, path: Path | str) -> Path:
     """ZMP (from contacts and, for a free trunk, from the multibody) and CoG projection vs time, x and y."""
     n = _n(log)
-    t, r = log.time_s[:n], rows(n)
+    t = log.time_s[:n]
     with mpl.rc_context(STYLE):
         fig = figure(8, 5.5)
         axes = fig.subplots(2, 1, sharex=True)
         for a, (ax, axis) in enumerate(zip(axes, ("x (forward)", "y (lateral)"))):
             _shade_double_support(ax, t, signals)
-            ax.plot(t[r], signals.zmp_contact_in_world_m[r, a], color="k", label="ZMP (contacts)")
+            ax.plot(*trace(ax, t, signals.zmp_contact_in_world_m[:n, a]), color="k", label="ZMP (contacts)")
             if not log.rig:  # on the rig the multibody ZMP carries the rig's moments: not a ground point
-                ax.plot(t[r], signals.zmp_model_in_world_m[r, a], color="0.5", ls="--", label="ZMP (multibody)")
-            ax.plot(t[r], signals.com_in_world_m[r, a], color="tab:green", label="CoG projection")
+                ax.plot(*trace(ax, t, signals.zmp_model_in_world_m[:n, a]), color="0.5", ls="--",
+                        label="ZMP (multibody)")
+            ax.plot(*trace(ax, t, signals.com_in_world_m[:n, a]), color="tab:green", label="CoG projection")
             ax.set_ylabel(f"{axis} (m)")
         axes[0].set_title("Zero-moment point")
         axes[-1].set_xlabel("time (s)")
@@ -71,13 +73,13 @@ def zmp_vs_time(log: SimLog, signals: GaitSignals, path: Path | str) -> Path:
 def cog_vs_time(log: SimLog, signals: GaitSignals, path: Path | str) -> Path:
     """Whole-body centre of gravity x, y, z vs time."""
     n = _n(log)
-    t, r = log.time_s[:n], rows(n)
+    t = log.time_s[:n]
     with mpl.rc_context(STYLE):
         fig = figure(8, 6)
         axes = fig.subplots(3, 1, sharex=True)
         for a, (ax, label) in enumerate(zip(axes, ("x forward", "y lateral", "z vertical"))):
             _shade_double_support(ax, t, signals)
-            ax.plot(t[r], signals.com_in_world_m[r, a], color="tab:green")
+            ax.plot(*trace(ax, t, signals.com_in_world_m[:n, a]), color="tab:green")
             ax.set_ylabel(f"CoG {label} (m)")
         axes[0].set_title("Centre of gravity")
         axes[0].legend(handles=[_double_support_patch()], loc="best")
@@ -97,7 +99,7 @@ def foot_switches(log: SimLog, signals: GaitSignals, path: Path | str) -> Path:
     """Basograph of each foot (closed switches summed and low-passed) over its phase bands and
     its raw loaded mask (any sphere, toe spheres included, above the threshold)."""
     n = _n(log)
-    t, r = log.time_s[:n], rows(n)
+    t = log.time_s[:n]
     with mpl.rc_context(STYLE):
         fig = figure(8, 5.6, bottom=1.0 / 5.6)  # the legend below the axes, clear of the data
         axes = fig.subplots(2, 1, sharex=True)
@@ -106,9 +108,9 @@ def foot_switches(log: SimLog, signals: GaitSignals, path: Path | str) -> Path:
             loaded = [(t[a], t[b - 1] - t[a] + (t[1] - t[0] if n > 1 else 0.0))
                       for a, b, c in runs(signals.foot_loaded[:n, s].astype(int)) if c]
             ax.broken_barh(loaded, (-0.13, 0.06), facecolors="0.15", lw=0, label="loaded (any sphere)")
-            ax.step(t[r], signals.switch_closed[r, s].sum(axis=1), where="post", color="0.6", lw=0.8,
+            ax.step(*trace(ax, t, signals.switch_closed[:n, s].sum(axis=1)), where="post", color="0.6", lw=0.8,
                     label="closed switches")
-            ax.plot(t[r], signals.basograph[r, s], color=SIDE_COLOR[side], label="basograph (low-passed)")
+            ax.plot(*trace(ax, t, signals.basograph[:n, s]), color=SIDE_COLOR[side], label="basograph (low-passed)")
             ax.set_ylim(-0.5, len(SWITCHES) + 0.4)
             ax.set_yticks(range(len(SWITCHES) + 1))
             ax.set_ylabel(f"{SIDE_WORD[side]} foot\nswitches closed (-)")
@@ -216,7 +218,7 @@ def _joint_types(log: SimLog) -> list[str]:
 def joint_angles(log: SimLog, signals: GaitSignals, path: Path | str) -> Path:
     """Joint angles in degrees, target (dashed) vs actual (solid), both sides, one panel per joint."""
     n = _n(log)
-    t, r = log.time_s[:n], rows(n)
+    t = log.time_s[:n]
     n_act = log.q_target_rad.shape[1]
     joints = _joint_types(log)
     with mpl.rc_context(STYLE):
@@ -225,9 +227,10 @@ def joint_angles(log: SimLog, signals: GaitSignals, path: Path | str) -> Path:
         for ax, joint in zip(axes, joints):
             for side in SIDES:
                 j = log.joint_index(f"{side}_{joint}")
-                ax.plot(t[r], np.degrees(log.q_rad[r, j]), color=SIDE_COLOR[side], label=f"{SIDE_WORD[side]} actual")
+                ax.plot(*trace(ax, t, np.degrees(log.q_rad[:n, j])), color=SIDE_COLOR[side],
+                        label=f"{SIDE_WORD[side]} actual")
                 if j < n_act:
-                    ax.plot(t[r], np.degrees(log.q_target_rad[r, j]), color=SIDE_COLOR[side], ls="--", lw=0.8,
+                    ax.plot(*trace(ax, t, np.degrees(log.q_target_rad[:n, j])), color=SIDE_COLOR[side], ls="--", lw=0.8,
                             alpha=0.8, label=f"{SIDE_WORD[side]} target")
             ax.set_title(joint.replace("_", " "))
             ax.set_ylabel("angle (deg)")
@@ -241,7 +244,7 @@ def joint_angles(log: SimLog, signals: GaitSignals, path: Path | str) -> Path:
 def torques(log: SimLog, signals: GaitSignals, path: Path | str) -> Path:
     """Joint torques in N·m, both sides, one panel per joint (the actuator requirement)."""
     n = _n(log)
-    t, r = log.time_s[:n], rows(n)
+    t = log.time_s[:n]
     joints = _joint_types(log)
     with mpl.rc_context(STYLE):
         fig = figure(9, 9, top=1 - 0.6 / 9, hspace=0.45)
@@ -249,7 +252,7 @@ def torques(log: SimLog, signals: GaitSignals, path: Path | str) -> Path:
         for ax, joint in zip(axes, joints):
             for side in SIDES:
                 j = log.joint_index(f"{side}_{joint}")
-                ax.plot(t[r], log.torque_nm[r, j], color=SIDE_COLOR[side], label=SIDE_WORD[side])
+                ax.plot(*trace(ax, t, log.torque_nm[:n, j]), color=SIDE_COLOR[side], label=SIDE_WORD[side])
             ax.set_title(joint.replace("_", " "))
             ax.set_ylabel("torque (N·m)")
         for ax in bottom:
@@ -331,8 +334,7 @@ def comparison_overlay(runs: dict, out_dir: Path | str) -> list[Path]:
             ax = fig.subplots()
             for label, log, sig, color in items:
                 n = _n(log)
-                r = rows(n)
-                ax.plot(log.time_s[r], values(sig)[r], color=color, label=label)
+                ax.plot(*trace(ax, log.time_s[:n], values(sig)[:n]), color=color, label=label)
             ax.set_xlabel("time (s)")
             ax.set_ylabel(ylabel)
             ax.set_title(title)
@@ -343,8 +345,8 @@ def comparison_overlay(runs: dict, out_dir: Path | str) -> list[Path]:
         axes = fig.subplots(2, 1, sharex=True)
         for s, (ax, side) in enumerate(zip(axes, SIDES)):
             for label, log, sig, color in items:
-                r = rows(_n(log))
-                ax.plot(log.time_s[r], sig.basograph[r, s], color=color, label=label)
+                n = _n(log)
+                ax.plot(*trace(ax, log.time_s[:n], sig.basograph[:n, s]), color=color, label=label)
             ax.set_ylabel(f"{SIDE_WORD[side]} basograph (-)")
         axes[0].set_title("Foot switches (basograph)")
         axes[0].legend(loc="upper right")
@@ -356,10 +358,10 @@ def comparison_overlay(runs: dict, out_dir: Path | str) -> list[Path]:
         axes, bottom, spare = _angle_grid(fig, joints) if joints else ([], [], None)
         for ax, joint in zip(axes, joints):
             for label, log, sig, color in items:
-                r = rows(_n(log))
+                n = _n(log)
                 for side, ls in (("l", "-"), ("r", "--")):
                     j = log.joint_index(f"{side}_{joint}")
-                    ax.plot(log.time_s[r], np.degrees(log.q_rad[r, j]), color=color, ls=ls,
+                    ax.plot(*trace(ax, log.time_s[:n], np.degrees(log.q_rad[:n, j])), color=color, ls=ls,
                             label=f"{label} {SIDE_WORD[side]}")
             ax.set_title(joint.replace("_", " "))
             ax.set_ylabel("angle (deg)")

@@ -2,7 +2,8 @@
 
 Matplotlib side (:mod:`gaitlab.output.figures`, :mod:`~gaitlab.output.walk_figures`,
 :mod:`~gaitlab.validation.figures`): :data:`STYLE` (rc parameters), :func:`figure`
-(a Figure with fixed margins), :func:`rows` (decimation to ``MAX_POINTS``), :func:`save`
+(a Figure with fixed margins), :func:`trace` (a time line decimated to the axes' pixel columns, spikes
+kept), :func:`rows` (decimation of a path to ``MAX_POINTS``), :func:`save`
 (atomic PNG at ``DPI``) and the colours of the sides and phases.
 
 Viewer side (:mod:`gaitlab.output.record`; :mod:`gaitlab.tools.viewcheck` looks for
@@ -23,7 +24,8 @@ from gaitlab.analysis.signals import SIDE_WORD
 from gaitlab.output.rundir import atomic_path
 
 DPI = 150
-#: Lines are decimated to at most this many samples (:func:`rows`).
+#: Paths that are not functions of time (top views) are decimated to at most this many samples (:func:`rows`);
+#: time lines are decimated per pixel column (:func:`trace`).
 MAX_POINTS = 4000
 
 #: Side colours, 0–255 RGB (matplotlib's tab:blue and tab:red).
@@ -52,6 +54,46 @@ STYLE = {
 #: zlib level of the PNGs (lossless: the same pixels; 3 encodes in about half the time of PIL's 6 for 10 %
 #: larger files).
 PNG_COMPRESS_LEVEL = 3
+
+
+def envelope_rows(x: np.ndarray, y: np.ndarray, n_bins: int) -> np.ndarray:
+    """Indices of the samples of the line ``y(x)`` that draw it as it is at ``n_bins`` columns (sorted).
+
+    M4 decimation (Jugel et al., "M4: a visualization-oriented time series data aggregation",
+    PVLDB 7(10), 2014): ``x`` (increasing) is cut into ``n_bins`` equal bins from its first to its
+    last value, and each bin keeps its first and last sample and the first sample of its minimum and
+    of its maximum (NaNs ignored), plus its first NaN so a gap stays a gap. With at least one bin per
+    pixel column, every column shows the line's whole vertical extent there: a one-sample spike is
+    kept whatever the run's length. At most ``5 * n_bins`` samples; all of them when there are no
+    more than ``4 * n_bins``.
+    """
+    x, y = np.asarray(x), np.asarray(y)
+    n = y.size
+    if n <= 4 * n_bins or not x[-1] > x[0]:
+        return np.arange(n)
+    b = np.minimum(((x - x[0]) * (n_bins / (x[-1] - x[0]))).astype(np.int64), n_bins - 1)
+    starts = np.flatnonzero(np.r_[True, b[1:] != b[:-1]])
+    ends = np.r_[starts[1:], n] - 1
+    seg = np.repeat(np.arange(starts.size), ends - starts + 1)
+    nan = np.isnan(y)
+    lo, hi = np.where(nan, np.inf, y), np.where(nan, -np.inf, y)
+    low, high = np.minimum.reduceat(lo, starts), np.maximum.reduceat(hi, starts)
+
+    def first(mask: np.ndarray) -> np.ndarray:
+        idx = np.flatnonzero(mask)
+        return idx[np.r_[True, seg[idx][1:] != seg[idx][:-1]]] if idx.size else idx
+
+    return np.unique(np.concatenate([starts, ends, first(~nan & (lo == low[seg])), first(~nan & (hi == high[seg])),
+                                     first(nan)]))
+
+
+def trace(ax, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(x, y)`` of a time line decimated for ``ax`` (:func:`envelope_rows`, one bin per pixel column of the axes'
+    width: the axes' data span covers no more columns than that)."""
+    fig = ax.figure
+    n_bins = max(1, int(np.ceil(ax.get_position().width * fig.get_figwidth() * fig.dpi)))
+    keep = envelope_rows(x, y, n_bins)
+    return np.asarray(x)[keep], np.asarray(y)[keep]
 
 
 def rows(n: int, max_points: int = MAX_POINTS) -> np.ndarray:
@@ -106,5 +148,5 @@ def figure(width_in: float, height_in: float, **margins) -> Figure:
 
 
 __all__ = ["DPI", "MAX_POINTS", "PNG_COMPRESS_LEVEL", "PHASE_COLOR", "PHASE_RGB", "SIDE_COLOR", "SIDE_RGB",
-           "SIDE_RGB_LIGHT",
-           "SIDE_WORD", "STATE_RGB", "STYLE", "InViewLocator", "figure", "in_view_ticks", "rows", "save"]
+           "SIDE_RGB_LIGHT", "SIDE_WORD", "STATE_RGB", "STYLE", "InViewLocator", "envelope_rows", "figure",
+           "in_view_ticks", "rows", "save", "trace"]

@@ -33,7 +33,7 @@ from gaitlab.analysis.signals import GaitSignals
 from gaitlab.analysis.support import convex_hull_xy
 from gaitlab.model.body import SIDES
 from gaitlab.output.figures import stance_footprints
-from gaitlab.output.style import SIDE_COLOR, SIDE_WORD, STYLE, figure, rows, save
+from gaitlab.output.style import SIDE_COLOR, SIDE_WORD, STYLE, figure, rows, save, trace
 from gaitlab.runlength import runs
 from gaitlab.sim.simlog import SimLog
 
@@ -84,15 +84,16 @@ def _n(plan, log: SimLog) -> int:
 def cog_against_plan(plan, log: SimLog, signals: GaitSignals, path: Path | str) -> Path:
     """CoG x and y against time: robot, plan, and the plan's support point (ZMP reference)."""
     n = _n(plan, log)
-    t, r = log.time_s[:n], rows(n)
+    t = log.time_s[:n]
     with mpl.rc_context(STYLE):
         fig = figure(8, 5.5)
         axes = fig.subplots(2, 1, sharex=True)
         for a, (ax, label) in enumerate(zip(axes, ("x forward", "y lateral"))):
             _support_bands(ax, t, plan.support[:n])
-            ax.plot(t[r], plan.zmp_reference_in_world_m[r, a], color="0.55", lw=0.8, label="plan: ZMP reference")
-            ax.plot(t[r], plan.com_plan_in_world_m[r, a], **PLANSTYLE, label="plan: CoG")
-            ax.plot(t[r], signals.com_in_world_m[r, a], color="tab:green", label="robot: CoG")
+            ax.plot(*trace(ax, t, plan.zmp_reference_in_world_m[:n, a]), color="0.55", lw=0.8,
+                    label="plan: ZMP reference")
+            ax.plot(*trace(ax, t, plan.com_plan_in_world_m[:n, a]), **PLANSTYLE, label="plan: CoG")
+            ax.plot(*trace(ax, t, signals.com_in_world_m[:n, a]), color="tab:green", label="robot: CoG")
             ax.set_ylabel(f"{label} (m)")
         axes[0].set_title(f"Centre of gravity against the {plan.pattern} plan")
         axes[-1].set_xlabel("time (s)")
@@ -104,7 +105,7 @@ def cog_against_plan(plan, log: SimLog, signals: GaitSignals, path: Path | str) 
 def tracking(plan, log: SimLog, signals: GaitSignals, path: Path | str) -> Path:
     """Plan against robot: CoG error (mm), sole heights (mm) and sole x (m) of both feet."""
     n = _n(plan, log)
-    t, r = log.time_s[:n], rows(n)
+    t = log.time_s[:n]
     soles = robot_soles_in_world_m(log, plan.parameters["ankle_height_m"])
     planned = plan.foot_position_in_world_m[:n]
     error_mm = 1000 * (signals.com_in_world_m[:n] - plan.com_plan_in_world_m[:n])
@@ -115,16 +116,18 @@ def tracking(plan, log: SimLog, signals: GaitSignals, path: Path | str) -> Path:
             _support_bands(ax, t, plan.support[:n])
         for a, color in enumerate(("tab:purple", "tab:green", "tab:brown")):
             rms = float(np.sqrt(np.mean(error_mm[:, a] ** 2)))
-            axes[0].plot(t[r], error_mm[r, a], color=color, label=f"{'xyz'[a]} (RMS {rms:.1f} mm)")
+            axes[0].plot(*trace(axes[0], t, error_mm[:, a]), color=color, label=f"{'xyz'[a]} (RMS {rms:.1f} mm)")
         axes[0].axhline(0.0, color="k", lw=0.6)
         axes[0].set_ylabel("CoG robot − plan (mm)")
         axes[0].legend(loc="upper left", ncols=3)
         for k, side in enumerate(SIDES):
             c = SIDE_COLOR[side]
-            axes[1].plot(t[r], 1000 * soles[r, k, 2], color=c, label=f"{SIDE_WORD[side]} robot")
-            axes[1].plot(t[r], 1000 * planned[r, k, 2], color=c, ls="--", lw=0.8, label=f"{SIDE_WORD[side]} plan")
-            axes[2].plot(t[r], soles[r, k, 0], color=c, label=f"{SIDE_WORD[side]} robot")
-            axes[2].plot(t[r], planned[r, k, 0], color=c, ls="--", lw=0.8, label=f"{SIDE_WORD[side]} plan")
+            axes[1].plot(*trace(axes[1], t, 1000 * soles[:n, k, 2]), color=c, label=f"{SIDE_WORD[side]} robot")
+            axes[1].plot(*trace(axes[1], t, 1000 * planned[:n, k, 2]), color=c, ls="--", lw=0.8,
+                         label=f"{SIDE_WORD[side]} plan")
+            axes[2].plot(*trace(axes[2], t, soles[:n, k, 0]), color=c, label=f"{SIDE_WORD[side]} robot")
+            axes[2].plot(*trace(axes[2], t, planned[:n, k, 0]), color=c, ls="--", lw=0.8,
+                         label=f"{SIDE_WORD[side]} plan")
         axes[1].set_ylabel("sole height z (mm)")
         axes[1].set_ylim(top=1000 * 1.45 * float(np.max(planned[:, :, 2])) + 5.0)  # room for the legend
         axes[2].set_ylabel("sole x forward (m)")
@@ -241,15 +244,15 @@ def zmp_against_plan(plan, log: SimLog, signals: GaitSignals, path: Path | str,
     """
     from gaitlab.analysis.signals import PHASE_LABELS
     n = _n(plan, log)
-    t, r = log.time_s[:n], rows(n)
+    t = log.time_s[:n]
     planned = plan.zmp_plan_in_world_m if planned_zmp_in_world_m is None else planned_zmp_in_world_m
     with mpl.rc_context(STYLE):
         fig = figure(8, 7.4, bottom=0.85 / 7.4)  # the phase lanes' legend below the axes, clear of the bars
         axes = fig.subplots(3, 1, sharex=True, gridspec_kw={"height_ratios": [3, 3, 1.4]})
         for a, (ax, label) in enumerate(zip(axes[:2], ("x forward", "y lateral"))):
             _support_bands(ax, t, plan.support[:n])
-            ax.plot(t[r], planned[r, a], **PLANSTYLE, label="plan: ZMP")
-            ax.plot(t[r], signals.zmp_contact_in_world_m[r, a], color="tab:red", lw=0.8, label="robot: ZMP")
+            ax.plot(*trace(ax, t, planned[:n, a]), **PLANSTYLE, label="plan: ZMP")
+            ax.plot(*trace(ax, t, signals.zmp_contact_in_world_m[:n, a]), color="tab:red", lw=0.8, label="robot: ZMP")
             ax.set_ylabel(f"{label} (m)")
         error = np.linalg.norm(signals.zmp_contact_in_world_m[:n] - planned[:n], axis=1)
         ok = np.isfinite(error)
