@@ -8,6 +8,16 @@ Shapes: ``N`` steps, ``J`` = 14 joints (:data:`gaitlab.model.ALL_JOINTS` order, 
 12 actuated first), ``A`` = 12 actuated joints, ``L`` links (index 0 is the trunk),
 ``S`` contact spheres. Frames: world unless the name says otherwise. Quaternions
 are x, y, z, w (PyBullet order). Units: SI, radians.
+
+Precision: :meth:`SimLog.empty` keeps the per-sphere contact points, centres and friction forces
+(``sphere_contact_position_in_world_m``, ``sphere_center_in_world_m``, ``sphere_friction_force_n``:
+8 of the 9 numbers per sphere per step, a third of a replay's log) as float32: a relative rounding
+of at most 6e-8, under 1 µm on a point 15 m down a walk and 1e-4 N on a 2 kN force, far below the
+solver's own contact noise; they are written by the simulator and read only after the loop. Everything
+the loop reads back (the feedback and fault checks: joint state, link states, the spheres' normal
+forces) and everything the analysis differentiates (link velocities: momentum rates) stays float64, so
+a run simulates exactly as before. A 60 s replay's log is 188 MB instead of 219 MB. The analysis
+promotes the float32 columns to float64 where it combines them.
 """
 
 from __future__ import annotations
@@ -107,6 +117,7 @@ class SimLog:
         """Preallocate a log for ``n_steps`` rows (zeros; orientations identity)."""
         n, j, l_, s = n_steps, len(joint_names), len(link_names), len(sphere_names)
         z = lambda *shape: np.zeros(shape)  # noqa: E731
+        z32 = lambda *shape: np.zeros(shape, np.float32)  # noqa: E731  (module doc, "Precision")
         quat = lambda *shape: np.tile(np.array([0.0, 0.0, 0.0, 1.0]), shape + (1,))  # noqa: E731
         return cls(
             dt_s=float(dt_s), joint_names=tuple(joint_names), link_names=tuple(link_names),
@@ -119,8 +130,8 @@ class SimLog:
             link_com_position_in_world_m=z(n, l_, 3), link_com_velocity_in_world_m_s=z(n, l_, 3),
             link_frame_position_in_world_m=z(n, l_, 3),
             link_orientation_xyzw=quat(n, l_), link_angular_velocity_in_world_rad_s=z(n, l_, 3),
-            sphere_normal_force_n=z(n, s), sphere_contact_position_in_world_m=z(n, s, 3),
-            sphere_center_in_world_m=z(n, s, 3), sphere_friction_force_n=z(n, s, 2),
+            sphere_normal_force_n=z(n, s), sphere_contact_position_in_world_m=z32(n, s, 3),
+            sphere_center_in_world_m=z32(n, s, 3), sphere_friction_force_n=z32(n, s, 2),
             rig_force_n=z(n, 3), rig_moment_nm=z(n, 3),
             sphere_on_toe=None if sphere_on_toe is None else np.asarray(sphere_on_toe, bool),
             gravity_m_s2=float(gravity_m_s2),
