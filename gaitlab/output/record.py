@@ -12,7 +12,8 @@ more while rerun's binary stream held it encoded in memory). An error half-way t
 sending still writes what was sent (a shorter recording that verifies), then is raised. The
 stream is always disconnected in a ``finally``. Positions, vectors and transforms are stored as float32 by rerun's own
 component types (``Position3D``, ``Vector3D``, ``Translation3D``); the time series as
-rerun's float64 ``Scalar``.
+rerun's float64 ``Scalar``. The memory freed by the sending (rerun's Arrow buffers in pyarrow's pool,
+the C heap) is handed back to the OS at the end (:func:`gaitlab.output.memory.release_freed_memory`).
 
 Timelines
 ---------
@@ -55,6 +56,7 @@ from gaitlab.analysis.support import convex_hull_xy
 from gaitlab.errors import GaitlabError, InputError
 from gaitlab.model.body import SIDES, SWITCHES, BodySpec
 from gaitlab.model.geometry import link_shapes
+from gaitlab.output.memory import release_freed_memory
 from gaitlab.output.rundir import atomic_path
 from gaitlab.output.style import PHASE_RGB, SIDE_RGB, SIDE_RGB_LIGHT, SIDE_WORD, STATE_RGB
 from gaitlab.runlength import run_starts
@@ -366,6 +368,7 @@ def write_recording(path: Path | str, log: SimLog, signals: GaitSignals, spec: B
             failure = exc
         finally:
             stream.disconnect()  # writes the footer and closes the file
+            release_freed_memory()  # rerun's Arrow buffers: what the run does next starts lower
         _check_footer(tmp, path)
     if failure is not None:
         raise failure

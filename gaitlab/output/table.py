@@ -42,6 +42,7 @@ import pandas as pd
 from gaitlab.analysis.signals import PHASE_NAMES, GaitSignals
 from gaitlab.errors import InputError
 from gaitlab.model.body import SIDES, SWITCHES
+from gaitlab.output.memory import release_freed_memory
 from gaitlab.output.rundir import atomic_path
 from gaitlab.sim.simlog import SimLog
 
@@ -129,11 +130,14 @@ def write_signals_table(path: Path | str, log: SimLog, signals: GaitSignals, *, 
                         chunk_steps: int = 10_000, extra: dict | None = None) -> Path:
     """Write :func:`signals_table` to ``path`` as Parquet (atomically) and return the path.
 
-    Written in row groups of ``chunk_steps`` steps, so a long run needs no full-size copy.
+    Written in row groups of ``chunk_steps`` steps, so a long run needs no full-size copy; the memory
+    freed before (the analysis' temporaries) and by the writing is handed back to the OS
+    (:func:`gaitlab.output.memory.release_freed_memory`), so the recording written next starts lower.
     """
     import pyarrow as pa
     import pyarrow.parquet as pq
 
+    release_freed_memory()
     path = Path(path)
     with atomic_path(path) as tmp:
         writer = None
@@ -149,6 +153,7 @@ def write_signals_table(path: Path | str, log: SimLog, signals: GaitSignals, *, 
         finally:
             if writer is not None:
                 writer.close()
+            release_freed_memory()
     return path
 
 
