@@ -9,15 +9,15 @@ Shapes: ``N`` steps, ``J`` = 14 joints (:data:`gaitlab.model.ALL_JOINTS` order, 
 ``S`` contact spheres. Frames: world unless the name says otherwise. Quaternions
 are x, y, z, w (PyBullet order). Units: SI, radians.
 
-Precision: :meth:`SimLog.empty` keeps the per-sphere contact points, centres and friction forces
-(``sphere_contact_position_in_world_m``, ``sphere_center_in_world_m``, ``sphere_friction_force_n``:
-8 of the 9 numbers per sphere per step, a third of a replay's log) as float32: a relative rounding
-of at most 6e-8, under 1 µm on a point 15 m down a walk and 1e-4 N on a 2 kN force, far below the
-solver's own contact noise; they are written by the simulator and read only after the loop. Everything
-the loop reads back (the feedback and fault checks: joint state, link states, the spheres' normal
-forces) and everything the analysis differentiates (link velocities: momentum rates) stays float64, so
-a run simulates exactly as before. A 60 s replay's log is 188 MB instead of 219 MB. The analysis
-promotes the float32 columns to float64 where it combines them.
+Precision: :meth:`SimLog.empty` keeps the spheres' centres and friction forces
+(``sphere_center_in_world_m``, ``sphere_friction_force_n``: 5 of the 9 numbers per sphere per step)
+as float32: a relative rounding of at most 6e-8, under 1 µm on a centre 15 m down a walk and 1e-4 N
+on a 2 kN force, far below the solver's own contact noise. Both are only written in the loop (the
+centres after it) and read after it. Everything the loop reads back (the feedback and fault checks:
+joint state, link states, the spheres' normal forces), everything the analysis differentiates (link
+velocities: momentum rates) and the contact points (slip sums their step-to-step differences: float32
+would move it by 2e-5) stay float64, so a run simulates and analyses as before. A 60 s replay's log
+is 200 MB instead of 219 MB.
 """
 
 from __future__ import annotations
@@ -130,7 +130,7 @@ class SimLog:
             link_com_position_in_world_m=z(n, l_, 3), link_com_velocity_in_world_m_s=z(n, l_, 3),
             link_frame_position_in_world_m=z(n, l_, 3),
             link_orientation_xyzw=quat(n, l_), link_angular_velocity_in_world_rad_s=z(n, l_, 3),
-            sphere_normal_force_n=z(n, s), sphere_contact_position_in_world_m=z32(n, s, 3),
+            sphere_normal_force_n=z(n, s), sphere_contact_position_in_world_m=z(n, s, 3),
             sphere_center_in_world_m=z32(n, s, 3), sphere_friction_force_n=z32(n, s, 2),
             rig_force_n=z(n, 3), rig_moment_nm=z(n, 3),
             sphere_on_toe=None if sphere_on_toe is None else np.asarray(sphere_on_toe, bool),
