@@ -13,7 +13,8 @@ from test_record import synthetic_run
 from gaitlab.analysis.signals import PHASE_S
 from gaitlab.output.style import DPI, PHASE_COLOR, InViewLocator, envelope_rows
 from gaitlab.output.figures import (
-    comparison_overlay, draw_zmp_path_top_view, stance_footprints, write_standard_figures,
+    JointPanels, comparison_overlay, draw_zmp_path_top_view, joint_angles, split_figures, stance_footprints, torques,
+    write_standard_figures,
 )
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
@@ -146,3 +147,14 @@ def test_in_view_locator_draws_the_same_pixels_with_fewer_ticks_built():
             built.append(len(ax.xaxis.majorTicks) + len(ax.yaxis.majorTicks))
         np.testing.assert_array_equal(pictures[1], pictures[0])
         assert built[1] < built[0]
+
+
+def test_torques_on_the_joint_angles_panels_are_the_same_pixels_as_on_fresh_ones(walk, tmp_path):
+    log, signals, _ = walk
+    fresh = torques(log, signals, tmp_path / "fresh.png")
+    panels = JointPanels()
+    joint_angles(log, signals, tmp_path / "angles.png", panels)
+    shared = torques(log, signals, tmp_path / "shared.png", panels)
+    np.testing.assert_array_equal(mimage.imread(shared), mimage.imread(fresh))
+    for n_steps in (3_800, 12_667, 60_000):  # both joint figures on one side, whatever the run's length
+        assert all(("joint_angles.png" in side) == ("torques.png" in side) for side in split_figures(n_steps))

@@ -215,15 +215,50 @@ def _joint_types(log: SimLog) -> list[str]:
     return list(dict.fromkeys(name[2:] for name in log.joint_names))
 
 
-def joint_angles(log: SimLog, signals: GaitSignals, path: Path | str) -> Path:
-    """Joint angles in degrees, target (dashed) vs actual (solid), both sides, one panel per joint."""
+class JointPanels:
+    """The joint figures' grid of panels, built once and drawn on twice (angles, then torques).
+
+    Building a panel (its axes and ticks) is most of a panel figure's drawing time; the two joint
+    figures have the same grid, so the second one takes the first's panels cleared of their lines
+    and legend (:meth:`take`), which draws the same pixels as a fresh grid
+    (``tests/test_figures.py``). One instance per run's figures (:func:`write_standard_figures`).
+    """
+
+    def __init__(self):
+        self._kept = None
+
+    def take(self, joints: list[str]):
+        """(figure, panels, bottom-row panels, spare panel or None): the kept grid cleared, or a new one."""
+        kept, self._kept = self._kept, None
+        if kept is not None and kept[0] == joints:
+            fig = kept[1]
+            for ax in fig.axes:
+                for artist in [*ax.lines, *ax.collections, *ax.patches, *ax.texts]:
+                    artist.remove()
+                if ax.get_legend() is not None:
+                    ax.get_legend().remove()
+                ax.relim()
+            return kept[1:]
+        fig = figure(9, 9, top=1 - 0.6 / 9, hspace=0.45)
+        return (fig, *_angle_grid(fig, joints))
+
+    def keep(self, joints: list[str], panels) -> None:
+        """Keep ``panels`` (as :meth:`take` returned them) for the next joint figure."""
+        self._kept = (joints, *panels)
+
+
+def joint_angles(log: SimLog, signals: GaitSignals, path: Path | str, panels: JointPanels | None = None) -> Path:
+    """Joint angles in degrees, target (dashed) vs actual (solid), both sides, one panel per joint.
+
+    ``panels``: a :class:`JointPanels` to draw on and keep the grid in (default: a grid of its own)."""
     n = _n(log)
     t = log.time_s[:n]
     n_act = log.q_target_rad.shape[1]
     joints = _joint_types(log)
+    panels = panels or JointPanels()
     with mpl.rc_context(STYLE):
-        fig = figure(9, 9, top=1 - 0.6 / 9, hspace=0.45)
-        axes, bottom, spare = _angle_grid(fig, joints)
+        grid = panels.take(joints)
+        fig, axes, bottom, spare = grid
         for ax, joint in zip(axes, joints):
             for side in SIDES:
                 j = log.joint_index(f"{side}_{joint}")
@@ -238,17 +273,22 @@ def joint_angles(log: SimLog, signals: GaitSignals, path: Path | str) -> Path:
             ax.set_xlabel("time (s)")
         _grid_legend(axes, spare, ncols=2)
         fig.suptitle("Joint angles (clinical signs: flexion, adduction, internal rotation, dorsiflexion, inversion +)")
-        return save(fig, path)
+        saved = save(fig, path)
+        panels.keep(joints, grid)
+        return saved
 
 
-def torques(log: SimLog, signals: GaitSignals, path: Path | str) -> Path:
-    """Joint torques in N·m, both sides, one panel per joint (the actuator requirement)."""
+def torques(log: SimLog, signals: GaitSignals, path: Path | str, panels: JointPanels | None = None) -> Path:
+    """Joint torques in N·m, both sides, one panel per joint (the actuator requirement).
+
+    ``panels``: a :class:`JointPanels` to draw on and keep the grid in (default: a grid of its own)."""
     n = _n(log)
     t = log.time_s[:n]
     joints = _joint_types(log)
+    panels = panels or JointPanels()
     with mpl.rc_context(STYLE):
-        fig = figure(9, 9, top=1 - 0.6 / 9, hspace=0.45)
-        axes, bottom, spare = _angle_grid(fig, joints)
+        grid = panels.take(joints)
+        fig, axes, bottom, spare = grid
         for ax, joint in zip(axes, joints):
             for side in SIDES:
                 j = log.joint_index(f"{side}_{joint}")
@@ -259,7 +299,9 @@ def torques(log: SimLog, signals: GaitSignals, path: Path | str) -> Path:
             ax.set_xlabel("time (s)")
         _grid_legend(axes, spare)
         fig.suptitle("Joint torques")
-        return save(fig, path)
+        saved = save(fig, path)
+        panels.keep(joints, grid)
+        return saved
 
 
 def write_standard_figures(out_dir: Path | str, log: SimLog, signals: GaitSignals, spec: BodySpec,
@@ -272,14 +314,15 @@ def write_standard_figures(out_dir: Path | str, log: SimLog, signals: GaitSignal
     """
     out_dir = Path(out_dir)
     t0 = float(log.time_s[0]) if log.n_filled else None
+    panels = JointPanels()  # the joint figures share one grid of panels
     draw = {
         "zmp_vs_time.png": lambda p: zmp_vs_time(log, signals, p),
         "cog_vs_time.png": lambda p: cog_vs_time(log, signals, p),
         "foot_switches.png": lambda p: foot_switches(log, signals, p),
         "zmp_path_top_view.png": lambda p: zmp_path_top_view(
             log, signals, p, t_start_s=t0, t_end_s=t0 + TOP_VIEW_WINDOW_S if t0 is not None else None),
-        "joint_angles.png": lambda p: joint_angles(log, signals, p),
-        "torques.png": lambda p: torques(log, signals, p),
+        "joint_angles.png": lambda p: joint_angles(log, signals, p, panels),
+        "torques.png": lambda p: torques(log, signals, p, panels),
     }
     return [draw[name](out_dir / name) for name in STANDARD_FIGURES if names is None or name in names]
 
@@ -296,17 +339,24 @@ OUTPUT_COST_S = {"zmp_vs_time.png": (0.115, 3.8e-6), "cog_vs_time.png": (0.124, 
                  "table+recording": (0.084, 25e-6)}
 
 
+#: Figures drawn by one process, in one call (:class:`JointPanels`: the second reuses the first's panels).
+DRAWN_TOGETHER = (("joint_angles.png", "torques.png"),)
+
+
 def split_figures(n_steps: int) -> tuple[tuple[str, ...], tuple[str, ...]]:
     """(worker's, this process') standard figures for a run of ``n_steps`` logged steps: the longest first, each
     to whichever of the two is done sooner (:data:`OUTPUT_COST_S`; this process also writes the table and the
-    recording, which grow with the run: a long run's time plots go to the worker, a short run's to this one)."""
+    recording, which grow with the run: a long run's time plots go to the worker, a short run's to this one).
+    The joint angles and the torques go to one side together (:data:`DRAWN_TOGETHER`: one grid of panels)."""
     cost = {name: a + b * n_steps for name, (a, b) in OUTPUT_COST_S.items()}
     load = {"worker": 0.0, "here": cost["table+recording"]}
     picked: dict[str, list[str]] = {"worker": [], "here": []}
-    for name in sorted(STANDARD_FIGURES, key=lambda f: -cost[f]):
+    grouped = [g for g in DRAWN_TOGETHER if all(n in STANDARD_FIGURES for n in g)]
+    units = grouped + [(n,) for n in STANDARD_FIGURES if not any(n in g for g in grouped)]
+    for unit in sorted(units, key=lambda u: -sum(cost[n] for n in u)):
         side = min(load, key=load.get)
-        picked[side].append(name)
-        load[side] += cost[name]
+        picked[side].extend(unit)
+        load[side] += sum(cost[n] for n in unit)
     return tuple(n for n in STANDARD_FIGURES if n in picked["worker"]), tuple(
         n for n in STANDARD_FIGURES if n in picked["here"])
 
