@@ -11,7 +11,7 @@ import pytest
 from test_record import synthetic_run
 
 from gaitlab.analysis.signals import PHASE_S
-from gaitlab.output.style import DPI, PHASE_COLOR, InViewLocator, envelope_rows
+from gaitlab.output.style import DPI, PHASE_COLOR, InViewLocator, envelope_rows, vertical_spans
 from gaitlab.output.figures import (
     JointPanels, comparison_overlay, draw_zmp_path_top_view, joint_angles, split_figures, stance_footprints, torques,
     write_standard_figures,
@@ -158,3 +158,24 @@ def test_torques_on_the_joint_angles_panels_are_the_same_pixels_as_on_fresh_ones
     np.testing.assert_array_equal(mimage.imread(shared), mimage.imread(fresh))
     for n_steps in (3_800, 12_667, 60_000):  # both joint figures on one side, whatever the run's length
         assert all(("joint_angles.png" in side) == ("torques.png" in side) for side in split_figures(n_steps))
+
+
+def test_vertical_spans_draw_what_axvspan_draws_as_one_artist():
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+    starts, ends = np.array([0.3, 1.1, 2.05]), np.array([0.6, 1.5, 2.4])
+    pictures = []
+    for together in (False, True):
+        fig = Figure(figsize=(3, 2), dpi=60)
+        ax = fig.subplots()
+        if together:
+            assert vertical_spans(ax, starts, ends, ymin=0.1, ymax=0.8, color="0.5", alpha=0.15, lw=0) is not None
+            assert len(ax.collections) == 1 and not ax.patches
+        else:
+            for a, b in zip(starts, ends):
+                ax.axvspan(a, b, ymin=0.1, ymax=0.8, color="0.5", alpha=0.15, lw=0)
+        ax.plot([0.5, 2.0], [3.0, 5.0])
+        canvas = FigureCanvasAgg(fig)
+        canvas.draw()
+        pictures.append(np.asarray(canvas.buffer_rgba()).copy())
+    np.testing.assert_array_equal(pictures[1], pictures[0])

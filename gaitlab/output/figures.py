@@ -21,7 +21,7 @@ from matplotlib.patches import Patch, Polygon
 from gaitlab.analysis.signals import PHASE_LABELS, PHASE_NAMES, PHASE_S, GaitSignals
 from gaitlab.analysis.support import convex_hull_xy
 from gaitlab.model.body import SIDES, SWITCHES, BodySpec
-from gaitlab.output.style import PHASE_COLOR, SIDE_COLOR, SIDE_WORD, STYLE, figure, rows, save, trace
+from gaitlab.output.style import PHASE_COLOR, SIDE_COLOR, SIDE_WORD, STYLE, figure, rows, save, trace, vertical_spans
 from gaitlab.runlength import runs
 from gaitlab.sim.simlog import SimLog
 
@@ -35,9 +35,8 @@ def _shade_double_support(ax, t: np.ndarray, signals: GaitSignals) -> None:
     n = t.size
     both = np.all(signals.phase[:n] != PHASE_S, axis=1)
     dt = float(t[1] - t[0]) if n > 1 else 0.0
-    for a, b, on in runs(both.astype(int)):
-        if on:
-            ax.axvspan(t[a], t[b - 1] + dt, color="0.5", alpha=0.15, lw=0)
+    spans = [(t[a], t[b - 1] + dt) for a, b, on in runs(both.astype(int)) if on]
+    vertical_spans(ax, [a for a, _ in spans], [b for _, b in spans], color="0.5", alpha=0.15, lw=0)
 
 
 def _double_support_patch() -> Patch:

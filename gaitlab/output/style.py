@@ -16,6 +16,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+from matplotlib.collections import PolyCollection
 from matplotlib.colors import to_hex
 from matplotlib.figure import Figure
 from matplotlib.ticker import AutoLocator
@@ -96,6 +97,25 @@ def trace(ax, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return np.asarray(x)[keep], np.asarray(y)[keep]
 
 
+def vertical_spans(ax, starts, ends, ymin: float = 0.0, ymax: float = 1.0, **kwargs) -> PolyCollection | None:
+    """Bands from ``starts[i]`` to ``ends[i]`` (data x) over the axes' height fraction ``ymin``–``ymax``, as one
+    artist: ``ax.axvspan`` for many spans (a long run's hundred double supports) without a patch each.
+
+    ``kwargs`` are :class:`~matplotlib.collections.PolyCollection`'s (``color``, ``alpha``, ``lw``, ...). Like
+    ``axvspan``, the spans widen the x data limits and leave y alone. None when there is no span.
+    """
+    starts, ends = np.asarray(starts, float), np.asarray(ends, float)
+    if starts.size == 0:
+        return None
+    y0, y1 = np.full(starts.size, ymin), np.full(starts.size, ymax)
+    boxes = np.stack([np.column_stack(c) for c in ((starts, y0), (starts, y1), (ends, y1), (ends, y0))], axis=1)
+    bands = PolyCollection(boxes, transform=ax.get_xaxis_transform(), **kwargs)
+    ax.add_collection(bands, autolim=False)
+    ax.update_datalim(np.column_stack([np.r_[starts, ends], np.zeros(2 * starts.size)]), updatey=False)
+    ax.autoscale_view(scaley=False)
+    return bands
+
+
 def rows(n: int, max_points: int = MAX_POINTS) -> np.ndarray:
     """Indices of every k-th row so that at most ``max_points`` remain (the last row included)."""
     k = max(1, int(np.ceil(n / max_points)))
@@ -149,4 +169,4 @@ def figure(width_in: float, height_in: float, **margins) -> Figure:
 
 __all__ = ["DPI", "MAX_POINTS", "PNG_COMPRESS_LEVEL", "PHASE_COLOR", "PHASE_RGB", "SIDE_COLOR", "SIDE_RGB",
            "SIDE_RGB_LIGHT", "SIDE_WORD", "STATE_RGB", "STYLE", "InViewLocator", "envelope_rows", "figure",
-           "in_view_ticks", "rows", "save", "trace"]
+           "in_view_ticks", "rows", "save", "trace", "vertical_spans"]

@@ -33,7 +33,7 @@ from gaitlab.analysis.signals import GaitSignals
 from gaitlab.analysis.support import convex_hull_xy
 from gaitlab.model.body import SIDES
 from gaitlab.output.figures import stance_footprints
-from gaitlab.output.style import SIDE_COLOR, SIDE_WORD, STYLE, figure, rows, save, trace
+from gaitlab.output.style import SIDE_COLOR, SIDE_WORD, STYLE, figure, rows, save, trace, vertical_spans
 from gaitlab.runlength import runs
 from gaitlab.sim.simlog import SimLog
 
@@ -68,9 +68,9 @@ def sphere_layout_in_foot_m(log: SimLog, side: str, ankle_height_m: float) -> np
 def _support_bands(ax, t: np.ndarray, support: np.ndarray) -> None:
     """Shade the plan's single-support intervals by the support foot's colour."""
     dt = float(t[1] - t[0]) if t.size > 1 else 0.0
-    for a, b, code in runs(support):
-        if code >= 0:
-            ax.axvspan(t[a], t[b - 1] + dt, color=SIDE_COLOR[SIDES[code]], alpha=0.08, lw=0)
+    for code, side in enumerate(SIDES):
+        spans = [(t[a], t[b - 1] + dt) for a, b, c in runs(support) if c == code]
+        vertical_spans(ax, [a for a, _ in spans], [b for _, b in spans], color=SIDE_COLOR[side], alpha=0.08, lw=0)
 
 
 def _support_patches() -> list[Patch]:
@@ -262,10 +262,11 @@ def zmp_against_plan(plan, log: SimLog, signals: GaitSignals, path: Path | str,
         lanes = axes[2]
         dt = float(t[1] - t[0]) if n > 1 else 0.0
         for k, side in enumerate(SIDES):
-            for a, b, code in runs(signals.phase[:n, k]):
-                if code > 0:
-                    lanes.axvspan(t[a], t[b - 1] + dt, ymin=0.55 - 0.5 * k, ymax=0.95 - 0.5 * k,
-                                  color=PHASE_COLORS[code], lw=0)
+            phase_runs = runs(signals.phase[:n, k])
+            for code in range(1, len(PHASE_COLORS)):
+                spans = [(t[a], t[b - 1] + dt) for a, b, c in phase_runs if c == code]
+                vertical_spans(lanes, [a for a, _ in spans], [b for _, b in spans], ymin=0.55 - 0.5 * k,
+                               ymax=0.95 - 0.5 * k, color=PHASE_COLORS[code], lw=0)
         for a, b, code in runs(plan.support[:n]):
             if code < 0 and np.all(np.asarray(plan.phase[a:b]).astype(str) == "double"):
                 lanes.axvspan(t[a], t[b - 1] + dt, ymin=0.02, ymax=0.98, facecolor="none", hatch="///", ec="0.35",
