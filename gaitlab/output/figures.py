@@ -21,7 +21,9 @@ from matplotlib.patches import Patch, Polygon
 from gaitlab.analysis.signals import PHASE_LABELS, PHASE_NAMES, PHASE_S, GaitSignals
 from gaitlab.analysis.support import convex_hull_xy
 from gaitlab.model.body import SIDES, SWITCHES, BodySpec
-from gaitlab.output.style import PHASE_COLOR, SIDE_COLOR, SIDE_WORD, STYLE, figure, rows, save, trace, vertical_spans
+from gaitlab.output.style import (
+    PHASE_COLOR, SIDE_COLOR, SIDE_WORD, STYLE, JointPanels, figure, joint_grid, rows, save, trace, vertical_spans,
+)
 from gaitlab.runlength import runs
 from gaitlab.sim.simlog import SimLog
 
@@ -189,20 +191,6 @@ def draw_zmp_path_top_view(log: SimLog, signals: GaitSignals, *, t_start_s: floa
         return fig
 
 
-def _angle_grid(fig: Figure, joints: list[str]):
-    """Two columns of panels, one per joint; returns (panels, bottom-row panels, spare panel or None)."""
-    ncols = 2
-    nrows = int(np.ceil(len(joints) / ncols))
-    axes = fig.subplots(nrows, ncols, sharex=True).ravel()
-    for ax in axes[len(joints):]:
-        ax.axis("off")
-    bottom = axes[max(0, len(joints) - ncols): len(joints)]
-    for ax in bottom:  # sharex hides the labels of panels above an empty one: show them again
-        ax.tick_params(labelbottom=True)
-    spare = axes[len(joints)] if len(axes) > len(joints) else None
-    return axes[: len(joints)], bottom, spare
-
-
 def _grid_legend(axes, spare, **kwargs) -> None:
     """The legend of the first panel, in the spare panel if there is one."""
     handles, labels = axes[0].get_legend_handles_labels()
@@ -212,38 +200,6 @@ def _grid_legend(axes, spare, **kwargs) -> None:
 
 def _joint_types(log: SimLog) -> list[str]:
     return list(dict.fromkeys(name[2:] for name in log.joint_names))
-
-
-class JointPanels:
-    """The joint figures' grid of panels, built once and drawn on twice (angles, then torques).
-
-    Building a panel (its axes and ticks) is most of a panel figure's drawing time; the two joint
-    figures have the same grid, so the second one takes the first's panels cleared of their lines
-    and legend (:meth:`take`), which draws the same pixels as a fresh grid
-    (``tests/test_figures.py``). One instance per run's figures (:func:`write_standard_figures`).
-    """
-
-    def __init__(self):
-        self._kept = None
-
-    def take(self, joints: list[str]):
-        """(figure, panels, bottom-row panels, spare panel or None): the kept grid cleared, or a new one."""
-        kept, self._kept = self._kept, None
-        if kept is not None and kept[0] == joints:
-            fig = kept[1]
-            for ax in fig.axes:
-                for artist in [*ax.lines, *ax.collections, *ax.patches, *ax.texts]:
-                    artist.remove()
-                if ax.get_legend() is not None:
-                    ax.get_legend().remove()
-                ax.relim()
-            return kept[1:]
-        fig = figure(9, 9, top=1 - 0.6 / 9, hspace=0.45)
-        return (fig, *_angle_grid(fig, joints))
-
-    def keep(self, joints: list[str], panels) -> None:
-        """Keep ``panels`` (as :meth:`take` returned them) for the next joint figure."""
-        self._kept = (joints, *panels)
 
 
 def joint_angles(log: SimLog, signals: GaitSignals, path: Path | str, panels: JointPanels | None = None) -> Path:
@@ -404,7 +360,7 @@ def comparison_overlay(runs: dict, out_dir: Path | str) -> list[Path]:
 
         joints = _joint_types(items[0][1]) if items else []
         fig = figure(9, 9, top=1 - 0.6 / 9, hspace=0.45)
-        axes, bottom, spare = _angle_grid(fig, joints) if joints else ([], [], None)
+        axes, bottom, spare = joint_grid(fig, joints) if joints else ([], [], None)
         for ax, joint in zip(axes, joints):
             for label, log, sig, color in items:
                 n = _n(log)

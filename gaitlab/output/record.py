@@ -12,8 +12,7 @@ more while rerun's binary stream held it encoded in memory). An error half-way t
 sending still writes what was sent (a shorter recording that verifies), then is raised. The
 stream is always disconnected in a ``finally``. Positions, vectors and transforms are stored as float32 by rerun's own
 component types (``Position3D``, ``Vector3D``, ``Translation3D``); the time series as
-rerun's float64 ``Scalar``. The memory freed by the sending (rerun's Arrow buffers in pyarrow's pool,
-the C heap) is handed back to the OS at the end (:func:`gaitlab.output.memory.release_freed_memory`).
+rerun's float64 ``Scalar``. Freed memory goes back to the OS at the end (``output/memory.py``).
 
 Timelines
 ---------

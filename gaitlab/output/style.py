@@ -3,7 +3,8 @@
 Matplotlib side (:mod:`gaitlab.output.figures`, :mod:`~gaitlab.output.walk_figures`,
 :mod:`~gaitlab.validation.figures`): :data:`STYLE` (rc parameters), :func:`figure`
 (a Figure with fixed margins), :func:`trace` (a time line decimated to the axes' pixel columns, spikes
-kept), :func:`rows` (decimation of a path to ``MAX_POINTS``), :func:`save`
+kept), :func:`rows` (decimation of a path to ``MAX_POINTS``), :func:`joint_grid` and :class:`JointPanels`
+(the joint figures' panels, built once per run), :func:`vertical_spans` (bands as one artist), :func:`save`
 (atomic PNG at ``DPI``) and the colours of the sides and phases.
 
 Viewer side (:mod:`gaitlab.output.record`; :mod:`gaitlab.tools.viewcheck` looks for
@@ -167,6 +168,54 @@ def figure(width_in: float, height_in: float, **margins) -> Figure:
     return fig
 
 
+def joint_grid(fig: Figure, joints: list[str]):
+    """Two columns of panels, one per joint; returns (panels, bottom-row panels, spare panel or None)."""
+    ncols = 2
+    nrows = int(np.ceil(len(joints) / ncols))
+    axes = fig.subplots(nrows, ncols, sharex=True).ravel()
+    for ax in axes[len(joints):]:
+        ax.axis("off")
+    bottom = axes[max(0, len(joints) - ncols): len(joints)]
+    for ax in bottom:  # sharex hides the labels of panels above an empty one: show them again
+        ax.tick_params(labelbottom=True)
+    spare = axes[len(joints)] if len(axes) > len(joints) else None
+    return axes[: len(joints)], bottom, spare
+
+
+class JointPanels:
+    """The joint figures' grid of panels, built once and drawn on twice (angles, then torques).
+
+    Building a panel (its axes and ticks) is most of a panel figure's drawing time; the two joint
+    figures have the same grid, so the second one takes the first's panels cleared of their lines
+    and legend (:meth:`take`), which draws the same pixels as a fresh grid
+    (``tests/test_figures.py``). One instance per run's figures
+    (:func:`gaitlab.output.figures.write_standard_figures`).
+    """
+
+    def __init__(self):
+        self._kept = None
+
+    def take(self, joints: list[str]):
+        """(figure, panels, bottom-row panels, spare panel or None): the kept grid cleared, or a new one."""
+        kept, self._kept = self._kept, None
+        if kept is not None and kept[0] == joints:
+            fig = kept[1]
+            for ax in fig.axes:
+                for artist in [*ax.lines, *ax.collections, *ax.patches, *ax.texts]:
+                    artist.remove()
+                if ax.get_legend() is not None:
+                    ax.get_legend().remove()
+                ax.relim()
+            return kept[1:]
+        fig = figure(9, 9, top=1 - 0.6 / 9, hspace=0.45)
+        return (fig, *joint_grid(fig, joints))
+
+    def keep(self, joints: list[str], panels) -> None:
+        """Keep ``panels`` (as :meth:`take` returned them) for the next joint figure."""
+        self._kept = (joints, *panels)
+
+
 __all__ = ["DPI", "MAX_POINTS", "PNG_COMPRESS_LEVEL", "PHASE_COLOR", "PHASE_RGB", "SIDE_COLOR", "SIDE_RGB",
            "SIDE_RGB_LIGHT", "SIDE_WORD", "STATE_RGB", "STYLE", "InViewLocator", "envelope_rows", "figure",
-           "in_view_ticks", "rows", "save", "trace", "vertical_spans"]
+           "JointPanels", "in_view_ticks", "joint_grid", "rows", "save", "trace",
+           "vertical_spans"]
