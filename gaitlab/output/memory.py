@@ -9,7 +9,8 @@ then adds its own peak on top. :func:`release_freed_memory` returns both to the 
 the C library has none: macOS, musl, Windows). It frees nothing in use, so no result can change.
 
 Measured on a 60 s replay's write stage (signals.parquet then recording.rrd, 60,000 steps, resident
-set sampled every 5 ms): 100-120 MB above the stage's start without it, 73-81 MB with it.
+set sampled every 5 ms): 100-120 MB above the stage's start without it, 73-78 MB with it called before
+and after the table and after each of the recording's entities (0.1 ms a call).
 """
 
 from __future__ import annotations

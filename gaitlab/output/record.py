@@ -10,9 +10,8 @@ is checked before the rename and its absence raised as an ``OSError`` (``ENOSPC`
 is full). The recording is never held in memory whole (a 60 s replay's 63 MB file took 250 MB
 more while rerun's binary stream held it encoded in memory). An error half-way through the
 sending still writes what was sent (a shorter recording that verifies), then is raised. The
-stream is always disconnected in a ``finally``. Positions, vectors and transforms are stored as float32 by rerun's own
-component types (``Position3D``, ``Vector3D``, ``Translation3D``); the time series as
-rerun's float64 ``Scalar``. Freed memory goes back to the OS at the end (``output/memory.py``).
+stream is always disconnected in a ``finally``. Positions, vectors, transforms are float32, the time series
+float64 (rerun's own types); freed memory goes back to the OS after each entity (``output/memory.py``).
 
 Timelines
 ---------
@@ -110,6 +109,7 @@ class _Writer:
             if with_cycle:
                 indexes.append(rr.TimeColumn("gait_cycle_left", sequence=self.gait_cycle[subset]))
             self.stream.send_columns(entity, indexes=indexes, columns=columns_for(subset))
+        release_freed_memory()  # this entity's Arrow buffers (0.1 ms): the peak stays one entity's, not a pile
 
     def series(self, entity: str, values: np.ndarray, names, colors) -> None:
         """A full-rate multi-line time series: ``values`` (N, k) or (N,), one line per column."""
@@ -367,7 +367,7 @@ def write_recording(path: Path | str, log: SimLog, signals: GaitSignals, spec: B
             failure = exc
         finally:
             stream.disconnect()  # writes the footer and closes the file
-            release_freed_memory()  # rerun's Arrow buffers: what the run does next starts lower
+            release_freed_memory()
         _check_footer(tmp, path)
     if failure is not None:
         raise failure
