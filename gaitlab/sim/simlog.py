@@ -9,15 +9,15 @@ Shapes: ``N`` steps, ``J`` = 14 joints (:data:`gaitlab.model.ALL_JOINTS` order, 
 ``S`` contact spheres. Frames: world unless the name says otherwise. Quaternions
 are x, y, z, w (PyBullet order). Units: SI, radians.
 
-Precision: :meth:`SimLog.empty` keeps the spheres' centres and friction forces
-(``sphere_center_in_world_m``, ``sphere_friction_force_n``: 5 of the 9 numbers per sphere per step)
-as float32: a relative rounding of at most 6e-8, under 1 µm on a centre 15 m down a walk and 1e-4 N
-on a 2 kN force, far below the solver's own contact noise. Both are only written in the loop (the
-centres after it) and read after it. Everything the loop reads back (the feedback and fault checks:
-joint state, link states, the spheres' normal forces), everything the analysis differentiates (link
-velocities: momentum rates) and the contact points (slip sums their step-to-step differences: float32
-would move it by 2e-5) stay float64, so a run simulates and analyses as before. A 60 s replay's log
-is 200 MB instead of 219 MB.
+Precision: :meth:`SimLog.empty` keeps the spheres' centres (``sphere_center_in_world_m``, 3 of the
+9 numbers per sphere per step) as float32: a relative rounding of at most 6e-8, under 1 µm on a
+centre 15 m down a walk. They are derived after the loop (:func:`derive_sphere_columns`, which sets
+the free spheres' contact points from its own float64 centres) and read only by the recording (float32
+in rerun anyway), the figures and the fault tests. Everything else stays float64: what the loop reads
+back (the feedback and fault checks: joint state, link states, the spheres' normal forces), what the
+analysis differentiates (link velocities: momentum rates), the contact points (slip sums their
+step-to-step differences: float32 moved it by 2e-5) and the friction forces (float32 moved validate's
+ground-force leaves by 1e-7). A 60 s replay's log is 208 MB instead of 219 MB.
 """
 
 from __future__ import annotations
@@ -131,7 +131,7 @@ class SimLog:
             link_frame_position_in_world_m=z(n, l_, 3),
             link_orientation_xyzw=quat(n, l_), link_angular_velocity_in_world_rad_s=z(n, l_, 3),
             sphere_normal_force_n=z(n, s), sphere_contact_position_in_world_m=z(n, s, 3),
-            sphere_center_in_world_m=z32(n, s, 3), sphere_friction_force_n=z32(n, s, 2),
+            sphere_center_in_world_m=z32(n, s, 3), sphere_friction_force_n=z(n, s, 2),
             rig_force_n=z(n, 3), rig_moment_nm=z(n, 3),
             sphere_on_toe=None if sphere_on_toe is None else np.asarray(sphere_on_toe, bool),
             gravity_m_s2=float(gravity_m_s2),
