@@ -3,8 +3,9 @@
 Every function takes the run's :class:`SimLog` and :class:`GaitSignals` (and an output
 path) and returns the path it wrote. Figures use matplotlib's object API
 (:class:`matplotlib.figure.Figure`, no pyplot state), so they are safe to draw from
-any thread and never open a window. Lines are decimated to at most :data:`gaitlab.output.style.MAX_POINTS`
-samples for speed; phase bands use the exact phase changes. Double support (both feet
+any thread and never open a window. Time lines are decimated to the pixel columns of their axes
+(:func:`gaitlab.output.style.trace`: a one-sample force spike stays visible), top-view paths to at most
+:data:`gaitlab.output.style.MAX_POINTS` samples; phase bands use the exact phase changes. Double support (both feet
 on the ground) is shaded grey in the time plots.
 """
 
@@ -20,7 +21,9 @@ from matplotlib.patches import Patch, Polygon
 from gaitlab.analysis.signals import PHASE_LABELS, PHASE_NAMES, PHASE_S, GaitSignals
 from gaitlab.analysis.support import convex_hull_xy
 from gaitlab.model.body import SIDES, SWITCHES, BodySpec
-from gaitlab.output.style import PHASE_COLOR, SIDE_COLOR, SIDE_WORD, STYLE, figure, rows, save
+from gaitlab.output.style import (
+    PHASE_COLOR, SIDE_COLOR, SIDE_WORD, STYLE, JointPanels, figure, joint_grid, rows, save, trace, vertical_spans,
+)
 from gaitlab.runlength import runs
 from gaitlab.sim.simlog import SimLog
 
@@ -34,9 +37,8 @@ def _shade_double_support(ax, t: np.ndarray, signals: GaitSignals) -> None:
     n = t.size
     both = np.all(signals.phase[:n] != PHASE_S, axis=1)
     dt = float(t[1] - t[0]) if n > 1 else 0.0
-    for a, b, on in runs(both.astype(int)):
-        if on:
-            ax.axvspan(t[a], t[b - 1] + dt, color="0.5", alpha=0.15, lw=0)
+    spans = [(t[a], t[b - 1] + dt) for a, b, on in runs(both.astype(int)) if on]
+    vertical_spans(ax, [a for a, _ in spans], [b for _, b in spans], color="0.5", alpha=0.15, lw=0)
 
 
 def _double_support_patch() -> Patch:
@@ -50,16 +52,17 @@ def _n(log: SimLog) -> int:
 def zmp_vs_time(log: SimLog, signals: GaitSignals, path: Path | str) -> Path:
     """ZMP (from contacts and, for a free trunk, from the multibody) and CoG projection vs time, x and y."""
     n = _n(log)
-    t, r = log.time_s[:n], rows(n)
+    t = log.time_s[:n]
     with mpl.rc_context(STYLE):
         fig = figure(8, 5.5)
         axes = fig.subplots(2, 1, sharex=True)
         for a, (ax, axis) in enumerate(zip(axes, ("x (forward)", "y (lateral)"))):
             _shade_double_support(ax, t, signals)
-            ax.plot(t[r], signals.zmp_contact_in_world_m[r, a], color="k", label="ZMP (contacts)")
+            ax.plot(*trace(ax, t, signals.zmp_contact_in_world_m[:n, a]), color="k", label="ZMP (contacts)")
             if not log.rig:  # on the rig the multibody ZMP carries the rig's moments: not a ground point
-                ax.plot(t[r], signals.zmp_model_in_world_m[r, a], color="0.5", ls="--", label="ZMP (multibody)")
-            ax.plot(t[r], signals.com_in_world_m[r, a], color="tab:green", label="CoG projection")
+                ax.plot(*trace(ax, t, signals.zmp_model_in_world_m[:n, a]), color="0.5", ls="--",
+                        label="ZMP (multibody)")
+            ax.plot(*trace(ax, t, signals.com_in_world_m[:n, a]), color="tab:green", label="CoG projection")
             ax.set_ylabel(f"{axis} (m)")
         axes[0].set_title("Zero-moment point")
         axes[-1].set_xlabel("time (s)")
@@ -71,13 +74,13 @@ def zmp_vs_time(log: SimLog, signals: GaitSignals, path: Path | str) -> Path:
 def cog_vs_time(log: SimLog, signals: GaitSignals, path: Path | str) -> Path:
     """Whole-body centre of gravity x, y, z vs time."""
     n = _n(log)
-    t, r = log.time_s[:n], rows(n)
+    t = log.time_s[:n]
     with mpl.rc_context(STYLE):
         fig = figure(8, 6)
         axes = fig.subplots(3, 1, sharex=True)
         for a, (ax, label) in enumerate(zip(axes, ("x forward", "y lateral", "z vertical"))):
             _shade_double_support(ax, t, signals)
-            ax.plot(t[r], signals.com_in_world_m[r, a], color="tab:green")
+            ax.plot(*trace(ax, t, signals.com_in_world_m[:n, a]), color="tab:green")
             ax.set_ylabel(f"CoG {label} (m)")
         axes[0].set_title("Centre of gravity")
         axes[0].legend(handles=[_double_support_patch()], loc="best")
@@ -97,7 +100,7 @@ def foot_switches(log: SimLog, signals: GaitSignals, path: Path | str) -> Path:
     """Basograph of each foot (closed switches summed and low-passed) over its phase bands and
     its raw loaded mask (any sphere, toe spheres included, above the threshold)."""
     n = _n(log)
-    t, r = log.time_s[:n], rows(n)
+    t = log.time_s[:n]
     with mpl.rc_context(STYLE):
         fig = figure(8, 5.6, bottom=1.0 / 5.6)  # the legend below the axes, clear of the data
         axes = fig.subplots(2, 1, sharex=True)
@@ -106,9 +109,9 @@ def foot_switches(log: SimLog, signals: GaitSignals, path: Path | str) -> Path:
             loaded = [(t[a], t[b - 1] - t[a] + (t[1] - t[0] if n > 1 else 0.0))
                       for a, b, c in runs(signals.foot_loaded[:n, s].astype(int)) if c]
             ax.broken_barh(loaded, (-0.13, 0.06), facecolors="0.15", lw=0, label="loaded (any sphere)")
-            ax.step(t[r], signals.switch_closed[r, s].sum(axis=1), where="post", color="0.6", lw=0.8,
+            ax.step(*trace(ax, t, signals.switch_closed[:n, s].sum(axis=1)), where="post", color="0.6", lw=0.8,
                     label="closed switches")
-            ax.plot(t[r], signals.basograph[r, s], color=SIDE_COLOR[side], label="basograph (low-passed)")
+            ax.plot(*trace(ax, t, signals.basograph[:n, s]), color=SIDE_COLOR[side], label="basograph (low-passed)")
             ax.set_ylim(-0.5, len(SWITCHES) + 0.4)
             ax.set_yticks(range(len(SWITCHES) + 1))
             ax.set_ylabel(f"{SIDE_WORD[side]} foot\nswitches closed (-)")
@@ -188,20 +191,6 @@ def draw_zmp_path_top_view(log: SimLog, signals: GaitSignals, *, t_start_s: floa
         return fig
 
 
-def _angle_grid(fig: Figure, joints: list[str]):
-    """Two columns of panels, one per joint; returns (panels, bottom-row panels, spare panel or None)."""
-    ncols = 2
-    nrows = int(np.ceil(len(joints) / ncols))
-    axes = fig.subplots(nrows, ncols, sharex=True).ravel()
-    for ax in axes[len(joints):]:
-        ax.axis("off")
-    bottom = axes[max(0, len(joints) - ncols): len(joints)]
-    for ax in bottom:  # sharex hides the labels of panels above an empty one: show them again
-        ax.tick_params(labelbottom=True)
-    spare = axes[len(joints)] if len(axes) > len(joints) else None
-    return axes[: len(joints)], bottom, spare
-
-
 def _grid_legend(axes, spare, **kwargs) -> None:
     """The legend of the first panel, in the spare panel if there is one."""
     handles, labels = axes[0].get_legend_handles_labels()
@@ -213,21 +202,25 @@ def _joint_types(log: SimLog) -> list[str]:
     return list(dict.fromkeys(name[2:] for name in log.joint_names))
 
 
-def joint_angles(log: SimLog, signals: GaitSignals, path: Path | str) -> Path:
-    """Joint angles in degrees, target (dashed) vs actual (solid), both sides, one panel per joint."""
+def joint_angles(log: SimLog, signals: GaitSignals, path: Path | str, panels: JointPanels | None = None) -> Path:
+    """Joint angles in degrees, target (dashed) vs actual (solid), both sides, one panel per joint.
+
+    ``panels``: a :class:`JointPanels` to draw on and keep the grid in (default: a grid of its own)."""
     n = _n(log)
-    t, r = log.time_s[:n], rows(n)
+    t = log.time_s[:n]
     n_act = log.q_target_rad.shape[1]
     joints = _joint_types(log)
+    panels = panels or JointPanels()
     with mpl.rc_context(STYLE):
-        fig = figure(9, 9, top=1 - 0.6 / 9, hspace=0.45)
-        axes, bottom, spare = _angle_grid(fig, joints)
+        grid = panels.take(joints)
+        fig, axes, bottom, spare = grid
         for ax, joint in zip(axes, joints):
             for side in SIDES:
                 j = log.joint_index(f"{side}_{joint}")
-                ax.plot(t[r], np.degrees(log.q_rad[r, j]), color=SIDE_COLOR[side], label=f"{SIDE_WORD[side]} actual")
+                ax.plot(*trace(ax, t, np.degrees(log.q_rad[:n, j])), color=SIDE_COLOR[side],
+                        label=f"{SIDE_WORD[side]} actual")
                 if j < n_act:
-                    ax.plot(t[r], np.degrees(log.q_target_rad[r, j]), color=SIDE_COLOR[side], ls="--", lw=0.8,
+                    ax.plot(*trace(ax, t, np.degrees(log.q_target_rad[:n, j])), color=SIDE_COLOR[side], ls="--", lw=0.8,
                             alpha=0.8, label=f"{SIDE_WORD[side]} target")
             ax.set_title(joint.replace("_", " "))
             ax.set_ylabel("angle (deg)")
@@ -235,28 +228,35 @@ def joint_angles(log: SimLog, signals: GaitSignals, path: Path | str) -> Path:
             ax.set_xlabel("time (s)")
         _grid_legend(axes, spare, ncols=2)
         fig.suptitle("Joint angles (clinical signs: flexion, adduction, internal rotation, dorsiflexion, inversion +)")
-        return save(fig, path)
+        saved = save(fig, path)
+        panels.keep(joints, grid)
+        return saved
 
 
-def torques(log: SimLog, signals: GaitSignals, path: Path | str) -> Path:
-    """Joint torques in N·m, both sides, one panel per joint (the actuator requirement)."""
+def torques(log: SimLog, signals: GaitSignals, path: Path | str, panels: JointPanels | None = None) -> Path:
+    """Joint torques in N·m, both sides, one panel per joint (the actuator requirement).
+
+    ``panels``: a :class:`JointPanels` to draw on and keep the grid in (default: a grid of its own)."""
     n = _n(log)
-    t, r = log.time_s[:n], rows(n)
+    t = log.time_s[:n]
     joints = _joint_types(log)
+    panels = panels or JointPanels()
     with mpl.rc_context(STYLE):
-        fig = figure(9, 9, top=1 - 0.6 / 9, hspace=0.45)
-        axes, bottom, spare = _angle_grid(fig, joints)
+        grid = panels.take(joints)
+        fig, axes, bottom, spare = grid
         for ax, joint in zip(axes, joints):
             for side in SIDES:
                 j = log.joint_index(f"{side}_{joint}")
-                ax.plot(t[r], log.torque_nm[r, j], color=SIDE_COLOR[side], label=SIDE_WORD[side])
+                ax.plot(*trace(ax, t, log.torque_nm[:n, j]), color=SIDE_COLOR[side], label=SIDE_WORD[side])
             ax.set_title(joint.replace("_", " "))
             ax.set_ylabel("torque (N·m)")
         for ax in bottom:
             ax.set_xlabel("time (s)")
         _grid_legend(axes, spare)
         fig.suptitle("Joint torques")
-        return save(fig, path)
+        saved = save(fig, path)
+        panels.keep(joints, grid)
+        return saved
 
 
 def write_standard_figures(out_dir: Path | str, log: SimLog, signals: GaitSignals, spec: BodySpec,
@@ -269,14 +269,15 @@ def write_standard_figures(out_dir: Path | str, log: SimLog, signals: GaitSignal
     """
     out_dir = Path(out_dir)
     t0 = float(log.time_s[0]) if log.n_filled else None
+    panels = JointPanels()  # the joint figures share one grid of panels
     draw = {
         "zmp_vs_time.png": lambda p: zmp_vs_time(log, signals, p),
         "cog_vs_time.png": lambda p: cog_vs_time(log, signals, p),
         "foot_switches.png": lambda p: foot_switches(log, signals, p),
         "zmp_path_top_view.png": lambda p: zmp_path_top_view(
             log, signals, p, t_start_s=t0, t_end_s=t0 + TOP_VIEW_WINDOW_S if t0 is not None else None),
-        "joint_angles.png": lambda p: joint_angles(log, signals, p),
-        "torques.png": lambda p: torques(log, signals, p),
+        "joint_angles.png": lambda p: joint_angles(log, signals, p, panels),
+        "torques.png": lambda p: torques(log, signals, p, panels),
     }
     return [draw[name](out_dir / name) for name in STANDARD_FIGURES if names is None or name in names]
 
@@ -293,17 +294,24 @@ OUTPUT_COST_S = {"zmp_vs_time.png": (0.115, 3.8e-6), "cog_vs_time.png": (0.124, 
                  "table+recording": (0.084, 25e-6)}
 
 
+#: Figures drawn by one process, in one call (:class:`JointPanels`: the second reuses the first's panels).
+DRAWN_TOGETHER = (("joint_angles.png", "torques.png"),)
+
+
 def split_figures(n_steps: int) -> tuple[tuple[str, ...], tuple[str, ...]]:
     """(worker's, this process') standard figures for a run of ``n_steps`` logged steps: the longest first, each
     to whichever of the two is done sooner (:data:`OUTPUT_COST_S`; this process also writes the table and the
-    recording, which grow with the run: a long run's time plots go to the worker, a short run's to this one)."""
+    recording, which grow with the run: a long run's time plots go to the worker, a short run's to this one).
+    The joint angles and the torques go to one side together (:data:`DRAWN_TOGETHER`: one grid of panels)."""
     cost = {name: a + b * n_steps for name, (a, b) in OUTPUT_COST_S.items()}
     load = {"worker": 0.0, "here": cost["table+recording"]}
     picked: dict[str, list[str]] = {"worker": [], "here": []}
-    for name in sorted(STANDARD_FIGURES, key=lambda f: -cost[f]):
+    grouped = [g for g in DRAWN_TOGETHER if all(n in STANDARD_FIGURES for n in g)]
+    units = grouped + [(n,) for n in STANDARD_FIGURES if not any(n in g for g in grouped)]
+    for unit in sorted(units, key=lambda u: -sum(cost[n] for n in u)):
         side = min(load, key=load.get)
-        picked[side].append(name)
-        load[side] += cost[name]
+        picked[side].extend(unit)
+        load[side] += sum(cost[n] for n in unit)
     return tuple(n for n in STANDARD_FIGURES if n in picked["worker"]), tuple(
         n for n in STANDARD_FIGURES if n in picked["here"])
 
@@ -331,8 +339,7 @@ def comparison_overlay(runs: dict, out_dir: Path | str) -> list[Path]:
             ax = fig.subplots()
             for label, log, sig, color in items:
                 n = _n(log)
-                r = rows(n)
-                ax.plot(log.time_s[r], values(sig)[r], color=color, label=label)
+                ax.plot(*trace(ax, log.time_s[:n], values(sig)[:n]), color=color, label=label)
             ax.set_xlabel("time (s)")
             ax.set_ylabel(ylabel)
             ax.set_title(title)
@@ -343,8 +350,8 @@ def comparison_overlay(runs: dict, out_dir: Path | str) -> list[Path]:
         axes = fig.subplots(2, 1, sharex=True)
         for s, (ax, side) in enumerate(zip(axes, SIDES)):
             for label, log, sig, color in items:
-                r = rows(_n(log))
-                ax.plot(log.time_s[r], sig.basograph[r, s], color=color, label=label)
+                n = _n(log)
+                ax.plot(*trace(ax, log.time_s[:n], sig.basograph[:n, s]), color=color, label=label)
             ax.set_ylabel(f"{SIDE_WORD[side]} basograph (-)")
         axes[0].set_title("Foot switches (basograph)")
         axes[0].legend(loc="upper right")
@@ -353,13 +360,13 @@ def comparison_overlay(runs: dict, out_dir: Path | str) -> list[Path]:
 
         joints = _joint_types(items[0][1]) if items else []
         fig = figure(9, 9, top=1 - 0.6 / 9, hspace=0.45)
-        axes, bottom, spare = _angle_grid(fig, joints) if joints else ([], [], None)
+        axes, bottom, spare = joint_grid(fig, joints) if joints else ([], [], None)
         for ax, joint in zip(axes, joints):
             for label, log, sig, color in items:
-                r = rows(_n(log))
+                n = _n(log)
                 for side, ls in (("l", "-"), ("r", "--")):
                     j = log.joint_index(f"{side}_{joint}")
-                    ax.plot(log.time_s[r], np.degrees(log.q_rad[r, j]), color=color, ls=ls,
+                    ax.plot(*trace(ax, log.time_s[:n], np.degrees(log.q_rad[:n, j])), color=color, ls=ls,
                             label=f"{label} {SIDE_WORD[side]}")
             ax.set_title(joint.replace("_", " "))
             ax.set_ylabel("angle (deg)")

@@ -8,6 +8,16 @@ Shapes: ``N`` steps, ``J`` = 14 joints (:data:`gaitlab.model.ALL_JOINTS` order, 
 12 actuated first), ``A`` = 12 actuated joints, ``L`` links (index 0 is the trunk),
 ``S`` contact spheres. Frames: world unless the name says otherwise. Quaternions
 are x, y, z, w (PyBullet order). Units: SI, radians.
+
+Precision: :meth:`SimLog.empty` keeps the spheres' centres (``sphere_center_in_world_m``, 3 of the
+9 numbers per sphere per step) as float32: a relative rounding of at most 6e-8, under 1 µm on a
+centre 15 m down a walk. They are derived after the loop (:func:`derive_sphere_columns`, which sets
+the free spheres' contact points from its own float64 centres) and read only by the recording (float32
+in rerun anyway), the figures and the fault tests. Everything else stays float64: what the loop reads
+back (the feedback and fault checks: joint state, link states, the spheres' normal forces), what the
+analysis differentiates (link velocities: momentum rates), the contact points (slip sums their
+step-to-step differences: float32 moved it by 2e-5) and the friction forces (float32 moved validate's
+ground-force leaves by 1e-7). A 60 s replay's log is 208 MB instead of 219 MB.
 """
 
 from __future__ import annotations
@@ -106,6 +116,7 @@ class SimLog:
         """Preallocate a log for ``n_steps`` rows (zeros; orientations identity)."""
         n, j, l_, s = n_steps, len(joint_names), len(link_names), len(sphere_names)
         z = lambda *shape: np.zeros(shape)  # noqa: E731
+        z32 = lambda *shape: np.zeros(shape, np.float32)  # noqa: E731  (module doc, "Precision")
         quat = lambda *shape: np.tile(np.array([0.0, 0.0, 0.0, 1.0]), shape + (1,))  # noqa: E731
         return cls(
             dt_s=float(dt_s), joint_names=tuple(joint_names), link_names=tuple(link_names),
@@ -119,7 +130,7 @@ class SimLog:
             link_frame_position_in_world_m=z(n, l_, 3),
             link_orientation_xyzw=quat(n, l_), link_angular_velocity_in_world_rad_s=z(n, l_, 3),
             sphere_normal_force_n=z(n, s), sphere_contact_position_in_world_m=z(n, s, 3),
-            sphere_center_in_world_m=z(n, s, 3), sphere_friction_force_n=z(n, s, 2),
+            sphere_center_in_world_m=z32(n, s, 3), sphere_friction_force_n=z(n, s, 2),
             rig_force_n=z(n, 3), rig_moment_nm=z(n, 3),
             sphere_on_toe=None if sphere_on_toe is None else np.asarray(sphere_on_toe, bool),
             gravity_m_s2=float(gravity_m_s2),
