@@ -82,12 +82,9 @@ class Simulation:
 
 
 def urdf_for(spec: BodySpec, rig: bool) -> Path:
-    """The URDF of ``spec``: the committed file for the default preset, else a generated one.
-
-    Generated URDFs go to ``.gaitlab-cache/`` in the working directory (also when gaitlab
-    is installed without its ``urdf/`` folder), named by the body's name and a hash of the file's
-    text: two bodies of one name (two subjects' models) run side by side never load each other's.
-    """
+    """The URDF of ``spec``: the committed file for the default preset, else one generated into
+    ``.gaitlab-cache/`` in the working directory, named by the body's name and a hash of its text
+    (two bodies of one name run side by side never load each other's)."""
     name = "wilson_rig.urdf" if rig else "wilson.urdf"
     if spec == preset("wilson") and (URDF_DIR / name).is_file():
         return URDF_DIR / name
