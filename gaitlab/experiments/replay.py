@@ -63,59 +63,67 @@ def replay(experiment: str, lock: tuple[str, ...], options: ReplayOptions, *, ou
                                  ff.trunk_force_jacobian_t, np.asarray(params.trunk_stiffness_n_m, float),
                                  np.asarray(params.trunk_damping_n_s_m, float))
         feedback = person_feedback(feedback, person, plan, ff, params, model)
+    impedance_feedback = feedback is not None
+    trunk_plan_m = plan.trunk_position_in_world_m  # (N, 3): the quality block's and the metrics' reference
     sim_def = Simulation(lambda: Simulator(spec, urdf, rig=True, params=params), q, qd, q[0],
                          settle_s=options.settle_s, tau_ff_nm=ff.tau_nm if impedance else None,
-                         feedback=feedback, trunk_start_m=plan.trunk_position_in_world_m[0],
-                         trunk_velocity_start_m_s=ff.trunk_velocity_in_world_m_s[0])
-    time_offset_s = float(source.meta.time_offset_s)  # the file's clock of the replay's start (a segment's)
+                         feedback=feedback, trunk_start_m=trunk_plan_m[0],
+                         trunk_velocity_start_m_s=ff.trunk_velocity_in_world_m_s[0].copy())
     segmented = source.meta.segmented
     pelvis, knee = trial.meta.pelvis_compensation, trial.meta.knee_angle_sign  # the loader's Choices (None: none made)
     config = {"trial": {**_trial_config(options, trial),
                         "segmentation": segmented.to_dict() if segmented is not None else None},
               "retarget": to_jsonable(plan.report.get("params", {}), max_array_size=META_ARRAY_MAX) or None,
               "servo": params.servo.value, "locked_joints": locked, "sim": params.to_dict(), "urdf": str(urdf)}
+    # what the metrics and the table read of the plan, taken now: the trial, the plan and the feed-forward's
+    # other arrays are released before the simulation (a 60 s replay holds ~75 MB less through the loop and the write)
+    time_offset_s = float(source.meta.time_offset_s)  # the file's clock of the replay's start (a segment's)
+    plan_force_n = np.ascontiguousarray(ff.foot_force_in_world_n[:, :, 2])  # (N, 2) planned normal force, N
+    plan_summary = {
+        "plan_peak_vertical_force_bw": float(plan_force_n.sum(axis=1).max()
+                                             / (model.body_mass_kg * params.gravity_m_s2)),
+        "plan_rig_force_rms_n": np.sqrt(np.mean(ff.rig_force_n ** 2, axis=0)).tolist(),
+        "feedforward_peak_abs_nm": dict(zip(ACTUATED_JOINTS, np.abs(ff.tau_nm).max(axis=0).tolist())),
+    }
+    trial_metrics = {"source": trial.source, "duration_s": source.duration_s, "cyclic": trial.cyclic,
+                     "time_offset_s": time_offset_s,
+                     "pelvis_compensation": pelvis and pelvis.applied,
+                     "knee_angle_sign": knee and knee.applied,
+                     "filled_with_zeros": list(trial.meta.filled_with_zeros),
+                     "constant_columns_zeroed": dict(trial.meta.constant_columns_zeroed),
+                     "warnings": list(source.meta.warnings),
+                     "heading_from": segmented.heading_from if segmented is not None else None,
+                     "replayed_s": list(segmented.replayed_s) if segmented is not None else None,
+                     "segments": [seg.to_dict() for seg in segmented.segments] if segmented is not None else None,
+                     "fraction_clipped_to_joint_limits": clipped}
+    retarget_report = to_jsonable({k: v for k, v in plan.report.items() if k != "params"},
+                                  max_array_size=META_ARRAY_MAX)
+    from gaitlab.analysis.quality import activity_of
+    planned_activity = activity_of(plan.stance, plan.dt_s)["kind"]
+    del trial, source, source_q, planned, plan, ff, model, person, feedback, qd, segmented, pelvis, knee
 
     def replay_metrics(log: SimLog, signals) -> dict:
         n = log.n_filled
-        plan_force = ff.foot_force_in_world_n[:n, :, 2]
         sim_force = signals.foot_normal_force_n[:n]
         trunk = log.link_frame_position_in_world_m[:n, 0]
         tracking = {
-            "vgrf_correlation_with_plan": [_corr(sim_force[:, i], plan_force[:, i]) for i in range(2)],
-            "trunk_rms_m": np.sqrt(np.mean((trunk - plan.trunk_position_in_world_m[:n]) ** 2, axis=0)).tolist(),
+            "vgrf_correlation_with_plan": [_corr(sim_force[:, i], plan_force_n[:n, i]) for i in range(2)],
+            "trunk_rms_m": np.sqrt(np.mean((trunk - trunk_plan_m[:n]) ** 2, axis=0)).tolist(),
             "joint_rms_deg": {j: float(np.degrees(np.sqrt(np.mean((log.q_rad[:n, c] - q[:n, c]) ** 2))))
                               for c, j in enumerate(ACTUATED_JOINTS)},
-            "plan_peak_vertical_force_bw": float(ff.foot_force_in_world_n[:, :, 2].sum(axis=1).max()
-                                                 / (model.body_mass_kg * params.gravity_m_s2)),
-            "plan_rig_force_rms_n": np.sqrt(np.mean(ff.rig_force_n ** 2, axis=0)).tolist(),
-            "feedforward_peak_abs_nm": dict(zip(ACTUATED_JOINTS, np.abs(ff.tau_nm).max(axis=0).tolist())),
+            **plan_summary,
         }
-        return {"trial": {"source": trial.source, "duration_s": source.duration_s, "cyclic": trial.cyclic,
-                          "time_offset_s": time_offset_s,
-                          "pelvis_compensation": pelvis and pelvis.applied,
-                          "knee_angle_sign": knee and knee.applied,
-                          "filled_with_zeros": list(trial.meta.filled_with_zeros),
-                          "constant_columns_zeroed": dict(trial.meta.constant_columns_zeroed),
-                          "warnings": list(source.meta.warnings),
-                          "heading_from": segmented.heading_from if segmented is not None else None,
-                          "replayed_s": list(segmented.replayed_s) if segmented is not None else None,
-                          "segments": [seg.to_dict() for seg in segmented.segments] if segmented is not None else None,
-                          "fraction_clipped_to_joint_limits": clipped},
-                "retarget": to_jsonable({k: v for k, v in plan.report.items() if k != "params"},
-                                        max_array_size=META_ARRAY_MAX),
-                "plan_tracking": tracking,
+        return {"trial": trial_metrics, "retarget": retarget_report, "plan_tracking": tracking,
                 "servo": params.servo.value, "constraints": {"locked_joints": locked}}
 
     def columns(log: SimLog) -> dict:
         log.meta["trial_time_offset_s"] = time_offset_s
-        return {f"plan_normal_force_{s}_n": ff.foot_force_in_world_n[:, k, 2] for k, s in enumerate(("l", "r"))}
+        return {f"plan_normal_force_{s}_n": plan_force_n[:, k] for k, s in enumerate(("l", "r"))}
 
-    from gaitlab.analysis.quality import activity_of
     return execute(experiment, spec, sim_def, config, out=out, runs_root=runs_root, extra_metrics=replay_metrics,
                    run_dir=run_dir, skip_s=REPLAY_SKIP_S, extra_columns=columns, params=params,
-                   trunk_plan_m=plan.trunk_position_in_world_m if feedback is not None else None, options=options,
-                   body_source=body_source, planned_activity=activity_of(plan.stance, plan.dt_s)["kind"],
-                   before_finish=before_finish)
+                   trunk_plan_m=trunk_plan_m if impedance_feedback else None, options=options,
+                   body_source=body_source, planned_activity=planned_activity, before_finish=before_finish)
 
 
 def _trial_config(options: ReplayOptions, trial) -> dict:

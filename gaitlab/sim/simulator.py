@@ -285,9 +285,8 @@ class Simulator:
         if feedback is not None:
             feedback.check(n)
         log = self.new_log(n)
-        # Targets and times are known in advance: filled once, not per step (the log is cut to n_filled).
-        log.q_target_rad[:] = q_target_rad
-        log.qd_target_rad_s[:] = qd_target_rad_s
+        # Targets and times are known in advance: the log holds the given targets (not copies; read only), times once
+        log.q_target_rad, log.qd_target_rad_s = q_target_rad, qd_target_rad_s
         log.time_s[:] = np.arange(1, n + 1) * self.params.dt_s
         outcome = {"status": "ok", "reason": "", "step": n, "time_s": n * self.params.dt_s}
         c = self.client
