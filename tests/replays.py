@@ -42,6 +42,25 @@ def rig_model() -> BodyModel:
     return BodyModel(REPO / "urdf" / "wilson_rig.urdf", rig=True)
 
 
+def held_crouch(sim, spec, params, q0, n_steps: int):
+    """A rig-held crouch in ``sim`` (feet flat at posture ``q0``, its standing feed-forward, held 0.3 s to settle):
+    (trunk origin (3,) m, feed-forward torques (14,) N·m, its force map (12, 3), the trunk feedback holding the
+    trunk's CoM where it settled over ``n_steps``)."""
+    from gaitlab.model.contact import ContactModel
+    from gaitlab.model.geometry import link_coms_m
+    from gaitlab.motion.feedforward import standing_feedforward
+    from gaitlab.sim.feedback import TrunkFeedback
+    sim.set_posture(q0)
+    trunk0 = sim.trunk_origin_in_world_m()
+    tau0, _, jacobian_t = standing_feedforward(rig_model(), spec, q0, trunk0, ContactModel())
+    sim.hold(q0, 0.3, tau0)
+    trunk_com = sim.trunk_origin_in_world_m() + np.array(link_coms_m(spec)["trunk"])
+    law = TrunkFeedback(np.tile(trunk_com, (n_steps, 1)), np.zeros((n_steps, 3)),
+                        np.tile(jacobian_t, (n_steps, 1, 1)), np.asarray(params.trunk_stiffness_n_m, float),
+                        np.asarray(params.trunk_damping_n_s_m, float))
+    return trunk0, tau0, jacobian_t, law
+
+
 def com_fn(q, toe, trunk):
     from gaitlab.motion.feedforward import planned_com
     return planned_com(rig_model(), q, toe, trunk)

@@ -15,14 +15,12 @@ import pytest
 
 from gaitlab.errors import InputError
 from gaitlab.model import ACTUATED_JOINTS, preset
-from gaitlab.model.contact import ContactModel
-from gaitlab.model.geometry import link_coms_m
-from gaitlab.motion.feedforward import leg_moment_jacobian_t, standing_feedforward
-from gaitlab.sim.feedback import FeedbackSum, TrunkFeedback
+from gaitlab.motion.feedforward import leg_moment_jacobian_t
+from gaitlab.sim.feedback import FeedbackSum
 from gaitlab.sim.frame_unload import FrameUnloadFeedback
 from gaitlab.sim.params import SimParams
 from gaitlab.sim.simulator import Simulator
-from replays import rig_model
+from replays import held_crouch, rig_model
 from test_feedforward import _standing_posture
 
 STEPS = 800
@@ -46,15 +44,8 @@ def _crouch(urdf_dir, leak_s: float | None):
     model = rig_model()
     q0 = _standing_posture(0.3)
     with Simulator(spec, urdf_dir / "wilson_rig.urdf", rig=True, params=params) as sim:
-        sim.set_posture(q0)
-        trunk0 = sim.trunk_origin_in_world_m()
-        tau0, _, jacobian_t = standing_feedforward(model, spec, q0, trunk0, ContactModel())
-        sim.hold(q0, 0.3, tau0)
-        trunk_com = sim.trunk_origin_in_world_m() + np.array(link_coms_m(spec)["trunk"])
         n = STEPS
-        law = TrunkFeedback(np.tile(trunk_com, (n, 1)), np.zeros((n, 3)), np.tile(jacobian_t, (n, 1, 1)),
-                            np.asarray(params.trunk_stiffness_n_m, float),
-                            np.asarray(params.trunk_damping_n_s_m, float))
+        trunk0, tau0, jacobian_t, law = held_crouch(sim, spec, params, q0, n)
         unload = None
         if leak_s is not None:
             maps = leg_moment_jacobian_t(model, np.tile(q0, (n, 1)), np.tile(trunk0, (n, 1)))

@@ -15,13 +15,10 @@ from gaitlab.errors import InputError
 
 from gaitlab.model import preset
 from gaitlab.model.body import SIDES
-from gaitlab.model.contact import ContactModel
-from gaitlab.motion.feedforward import standing_feedforward
-from gaitlab.model.geometry import link_coms_m
-from gaitlab.sim.feedback import FeedbackSum, LoadShareFeedback, TrunkFeedback
+from gaitlab.sim.feedback import FeedbackSum, LoadShareFeedback
 from gaitlab.sim.params import SimParams
 from gaitlab.sim.simulator import Simulator
-from replays import rig_model
+from replays import held_crouch
 from test_feedforward import _standing_posture
 
 PLANNED_LEFT = 0.7
@@ -33,18 +30,10 @@ def _stand(urdf_dir, leak_s: float | None):
     a 0.8 s stand (50/50 feed-forward, trunk feedback on its start), with the load-share law asking 70/30
     (``leak_s`` its leak) or without it (None: no law)."""
     spec, params = preset("wilson"), SimParams()
-    model = rig_model()
     q0 = _standing_posture(0.3)  # a crouch, feet flat, the CoM over the feet
     with Simulator(spec, urdf_dir / "wilson_rig.urdf", rig=True, params=params) as sim:
-        sim.set_posture(q0)
-        trunk0 = sim.trunk_origin_in_world_m()
-        tau0, _, jacobian_t = standing_feedforward(model, spec, q0, trunk0, ContactModel())
-        sim.hold(q0, 0.3, tau0)
-        trunk_com = sim.trunk_origin_in_world_m() + np.array(link_coms_m(spec)["trunk"])
         n = STEPS
-        law = TrunkFeedback(np.tile(trunk_com, (n, 1)), np.zeros((n, 3)), np.tile(jacobian_t, (n, 1, 1)),
-                            np.asarray(params.trunk_stiffness_n_m, float),
-                            np.asarray(params.trunk_damping_n_s_m, float))
+        trunk0, tau0, jacobian_t, law = held_crouch(sim, spec, params, q0, n)
         if leak_s is not None:
             split = LoadShareFeedback(np.tile([PLANNED_LEFT, 1 - PLANNED_LEFT], (n, 1)),
                                       np.tile(2.0 * jacobian_t, (n, 1, 1)), params.dt_s, leak_time_constant_s=leak_s)
