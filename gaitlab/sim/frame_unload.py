@@ -62,7 +62,6 @@ class FrameUnloadFeedback:
     single_stance_only : act only while exactly one foot is loaded.
     sole_only : roll and pitch reach from the foot link's own contacts (the toe link's carry only what the
         passive toe's spring passes on), else from all of the foot's.
-    moment_sign : +1: :attr:`SimLog.rig_moment_nm` is the moment the rig applies to the trunk.
     correction_nm, demand_nm : (N, 3) the couple the feet were given at every step and what the law asked
         before the feet's limits (N·m), filled by the run.
     """
@@ -78,7 +77,6 @@ class FrameUnloadFeedback:
     friction: float = 0.9
     single_stance_only: bool = False
     sole_only: bool = True
-    moment_sign: float = 1.0
     correction_nm: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
     demand_nm: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
     _state: dict = field(default_factory=dict, repr=False, compare=False)
@@ -109,7 +107,7 @@ class FrameUnloadFeedback:
             st["kp"] = np.broadcast_to(np.asarray(self.proportional, float), (3,)).copy()
             st["lp"] = 1.0 if self.lowpass_s == 0 else self.dt_s / (self.lowpass_s + self.dt_s)
         m, u = st["m"], st["u"]
-        m += (self.moment_sign * log.rig_moment_nm[row] - m) * st["lp"]
+        m += (log.rig_moment_nm[row] - m) * st["lp"]  # the moment the rig applies to the trunk, low-passed
         u += st["rate"] * m - u * (self.dt_s / self.leak_time_constant_s)
         f = log.sphere_normal_force_n[row]
         fs = np.where(side, f, 0.0)  # (2, S) each foot's contact forces
